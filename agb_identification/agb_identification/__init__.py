@@ -1,0 +1,1 @@
+"""agb_identification: grey-box (prediction error) identification of natural frequencies and damping ratios."""

@@ -1,0 +1,4 @@
+# Speed set-point for the drive turbine.
+std_msgs/Header header
+float64 omega          # target spin speed [rad/s]
+float64 acceleration   # ramp rate toward the target [rad/s^2]; 0 = step

@@ -1,0 +1,110 @@
+"""The ``agb`` command line.
+
+Each subcommand lives in ``agb_tools/commands/<name>.py`` and exposes
+``register(subparsers, common)``, where ``common`` is a parent parser carrying
+the options every subcommand shares:
+
+* ``--json``       print a machine-readable JSON document instead of text,
+* ``--set K=V``    override any parameter (repeatable), e.g. ``--set bearing.clearance=25e-6``,
+* ``--out DIR``    folder for figures and other outputs (default ``out/``).
+
+A handler takes the parsed ``args`` and returns a :class:`Result`; this module
+prints it as text or JSON and turns :class:`~agb_plant_sim.params.ParamError`
+and other user errors into a one-line message and exit status 2.
+"""
+from __future__ import annotations
+
+import argparse
+import importlib
+import json
+import math
+import pkgutil
+import sys
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from agb_plant_sim.params import ParamError
+
+__all__ = ["Result", "UserError", "main", "build_parser"]
+
+
+class UserError(Exception):
+    """An error caused by the user's input: printed without a traceback."""
+
+
+@dataclass
+class Result:
+    """What a subcommand returns: data for ``--json``, text for people."""
+    data: dict[str, Any]
+    text: str = ""
+    figures: list[str] = field(default_factory=list)
+
+
+def _jsonable(obj: Any) -> Any:
+    if isinstance(obj, dict):
+        return {str(k): _jsonable(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_jsonable(v) for v in obj]
+    if isinstance(obj, np.ndarray):
+        return _jsonable(obj.tolist())
+    if isinstance(obj, (np.floating, float)):
+        v = float(obj)
+        return v if math.isfinite(v) else None
+    if isinstance(obj, (np.integer,)):
+        return int(obj)
+    if isinstance(obj, (np.bool_,)):
+        return bool(obj)
+    if isinstance(obj, complex):
+        return {"re": obj.real, "im": obj.imag}
+    if isinstance(obj, Path):
+        return str(obj)
+    return obj
+
+
+def build_parser() -> argparse.ArgumentParser:
+    common = argparse.ArgumentParser(add_help=False)
+    common.add_argument("--json", action="store_true", help="print JSON instead of text")
+    common.add_argument("--set", dest="overrides", action="append", default=[],
+                        metavar="KEY=VALUE", help="override a parameter (repeatable)")
+    common.add_argument("--out", type=Path, default=Path("out"),
+                        help="folder for figures and outputs (default: out/)")
+    parser = argparse.ArgumentParser(
+        prog="agb", description="Active gas bearing rotor: simulation, control, "
+        "identification and run-ups over ROS 2.")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
+    from agb_tools import commands
+    for mod in sorted(pkgutil.iter_modules(commands.__path__), key=lambda m: m.name):
+        module = importlib.import_module(f"agb_tools.commands.{mod.name}")
+        module.register(sub, common)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        result = args.func(args)
+    except (ParamError, UserError) as exc:
+        print(f"agb: error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("agb: interrupted", file=sys.stderr)
+        return 130
+    if getattr(args, "json", False):
+        doc = dict(result.data)
+        if result.figures:
+            doc["figures"] = result.figures
+        print(json.dumps(_jsonable(doc), indent=2))
+    else:
+        if result.text:
+            print(result.text.rstrip())
+        for fig in result.figures:
+            print(f"figure: {fig}")
+    return 0
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

@@ -1,0 +1,1 @@
+"""Subcommands of ``agb``: one module each, every module has ``register(sub, common)``."""
