@@ -204,3 +204,15 @@ def test_param_errors():
 def test_staircase_levels():
     lv = staircase_levels(10.0, 1.0)
     assert lv.tolist() == list(range(11)) + list(range(9, -1, -1))
+
+
+def test_cli_valve_loop(tmp_path, capsys):
+    cli = pytest.importorskip("agb_tools.cli")
+    assert cli.main(["valve", "loop", "--out", str(tmp_path), "--dwell", "0.01"]) == 0
+    text = capsys.readouterr().out
+    assert "open loop" in text and "with PD" in text
+    assert (tmp_path / "valve_hysteresis.png").stat().st_size > 10_000   # a real figure, not an empty file
+    res = cli.build_parser().parse_args(["valve", "loop", "--no-plot", "--dwell", "0.01"])
+    data = res.func(res).data
+    assert abs(data["width_open_loop"] - 0.15) <= 0.02 and data["width_closed_loop"] < 0.02
+    assert data["pd"]["max_pole_magnitude"] < 1 < data["pd"]["literal_pd_max_pole_magnitude"]
