@@ -51,11 +51,13 @@ a static stack of local slope g the closed loop is
     [y, x]_{k+1} = A(g) [y, x]_k,
     A = [[−g(KP + N·KD), −g·N], [−Ts·N·KD, 1 − Ts·N]],
 det A = g·Ts·N·KP. At the thesis' Ts = 0.2 ms (5 kHz, J4) this is 0.354·g:
-stable for every slope g < 2.8 (the PI branches have 0.60 ≤ g ≤ 1.15),
-|poles| = 0.46 … 0.64, damping ≈ 0.65. The same form is stable only for
+stable for every slope g < 2.82 (the PI branches have 0.60 ≤ g ≤ 1.15):
+max |pole| = 0.65 (g = 0.60, real poles 0.33, 0.65), 0.595 (g = 1, damping
+0.65, 480 Hz), 0.64 (g = 1.15, damping 0.54). The same form is stable only for
 Ts < |KD|/(g·KP²) ≈ 0.49 ms at g = 1.15, so the thesis gains "work" at its
 5 kHz rate. (Simulink's default N = 100 s⁻¹ is also stable at 0.2 ms, but only
-for g < 1.157, with damping ≈ 0.1; set ``pd.derivative_filter: 100`` to see.)
+for g < 1.157: |pole| 0.93 at g = 1 (damping 0.11), 0.997 at g = 1.15
+(damping 0.005); set ``pd.derivative_filter: 100`` to see.)
 The reference is fed forward (v = r + C(z)e, thesis silent) so that the static
 gain is exactly 1 and 10 V still closes the injector; without it the loop
 settles at KP/(1+KP) = 95 % of the reference.
