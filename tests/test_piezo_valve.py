@@ -91,6 +91,7 @@ def test_filtered_pd_poles_inside_unit_circle(prm):
     assert prm.sample_time == pytest.approx(2e-4)  # the chosen (thesis) rate is what is tested
     g_lo, g_hi = PIHysteresis(prm).slope_range
     # slopes the PI model can present: a0 after a reversal ... 1 + width mid-branch
+    # closed form: a0 = 0.6045 (printed to 4 digits, hence 1e-3); steepest = 1 + 0.15 exactly
     assert g_lo == pytest.approx(0.6045, abs=1e-3) and g_hi == pytest.approx(1.15, abs=1e-9)
     worst = max(np.abs(pd.poles(g)).max() for g in np.linspace(g_lo, g_hi, 50))
     # 0.70 leaves margin: computed 0.64 at g = 1.15 (det A = 0.354 g)
@@ -146,6 +147,7 @@ def test_pairing_signs_and_order(prm):
     for _ in range(100):
         s = v.step(2.0, -1.0)
     # bottom, top, left, right = bias - ux, bias + ux, bias - uy, bias + uy
+    # exact sums of small binary fractions: allclose's default 1e-8 is ample
     assert np.allclose(s.command, [3.0, 7.0, 6.0, 4.0])
     assert not s.saturated.any()
     # positive ux opens the bottom injector (smaller extension, larger gap)
@@ -154,6 +156,7 @@ def test_pairing_signs_and_order(prm):
     assert s.gap[2] < s0.gap[2] and s.gap[3] > s0.gap[3]
     # gap + extension = 45 um; u_eff = 10 V * extension/travel, follows the
     # command within the closed-loop residual (2 % of 10 V)
+    # (1e-15 m: one rounding of a 45e-6 subtraction; u_eff is the same formula)
     assert np.allclose(s.gap + s.position, prm.gap0, atol=1e-15)
     assert np.allclose(s.u_eff, 10.0 * s.position / prm.travel)
     assert np.max(np.abs(s.u_eff - s.command)) < 0.2

@@ -12,6 +12,10 @@ Non-finite ux/uy reject the command (warning, throttled; counted in
 published). Out-of-range commands are clamped per stack and flagged in
 ``saturated``. Topic names are relative, so namespaces and remaps apply.
 
+What the bearing model's Cd(u) should see per injector is the effective
+voltage u_eff = 10 V × position / 45 µm (0 V open … 10 V closed), computed from
+``position``; with the local PD on it equals ``command`` within ~0.5 % of 10 V.
+
 Parameters: ``params_file`` (default ``"valve"``: agb_plant_sim/config/valve.yaml,
 or a path) and ``overrides`` (list of ``KEY=VALUE`` strings applied on top).
 """
