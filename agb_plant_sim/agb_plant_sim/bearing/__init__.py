@@ -1,0 +1,12 @@
+"""Active gas bearing: modified Reynolds equation (MRE) with orifice injection.
+
+Pure numpy/scipy core (no rclpy). See ``model.GasBearing`` for the public API,
+``reynolds`` for the finite-volume discretisation and Newton solver,
+``injection`` for orifice profiles and discharge coefficients,
+``perturbation`` for Lund's K, D and the actuator sensitivity B*,
+``equilibrium`` for the static journal equilibrium and ``table`` for cached
+coefficient tables.
+"""
+from .model import GasBearing, StaticResult, Equilibrium, Coefficients, INJECTORS, rpm_to_rad
+
+__all__ = ["GasBearing", "StaticResult", "Equilibrium", "Coefficients", "INJECTORS", "rpm_to_rad"]

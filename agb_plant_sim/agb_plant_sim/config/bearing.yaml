@@ -1,0 +1,76 @@
+# Active gas bearing (thesis Pierart 2016 §2.2, §3.1; J1 = appendix A).
+# Units SI. Frame: X vertical DOWN (along gravity, toward the bottom injector),
+# Y horizontal, theta measured from +X toward +Y. The journal centre is displaced
+# by (eX, eY) so that h = h0 - eX cos(theta) - eY sin(theta) (eX > 0 closes the
+# bottom gap: "eccentricity toward the bottom injector" of J1 Tables 1-5).
+# Forces are those of the film ON THE JOURNAL in (X, Y).
+
+bearing:
+  diameter: 0.040          # D [m]: thesis §2.2 / J1 "Test facilities" (D = 40 mm)
+  length: 0.040            # L [m]: same source (L = 40 mm)
+  clearance: 25.0e-6       # h0 [m]: nominal radial clearance, J1 (25 um; CFD eccentricities 5/10/15 um = 20/40/60 %)
+  viscosity: 1.846e-5      # mu [Pa s]: air at 300 K (Incropera & DeWitt, Fundamentals of Heat and Mass Transfer, Table A.4: 184.6e-7 N s/m^2); the thesis gives no value
+  ambient_pressure: 1.013e5  # Patm [Pa]: standard atmosphere (edge boundary condition, J1 eq. 10)
+  gas_constant: 287.05     # R_air [J/(kg K)]: dry air (ideal gas, J1 eq. 2); only converts p to density for mass flows
+  temperature: 300.0       # T [K]: isothermal film at the CFD inlet/outlet temperature of J1 (300 K)
+
+injection:
+  enabled: true            # false = plain self-acting (aerodynamic) journal bearing, no orifices
+  profile: cylindrical     # cylindrical (thesis eqs. 3.4-3.5, used with Cd(e,u) in ch. 3) | annular (J1 eq. 6/14)
+  orifice_diameter: 2.0e-3 # d0 [m]: thesis §2.2.3 / J1 (2 mm orifices)
+  pin_diameter: 1.7e-3     # d_int [m]: J1 eq. 6, diameter of the final section of the plastic pin (annular profile only)
+  feeding_length: 10.0e-3  # l0 [m]: NOT GIVEN in the thesis (J1 eq. 5). Calibrated: with the annular profile and Cd(Pinj) of J1 eq. 13
+                           #   this solver reproduces the CFD mass flows of J1 Table 4 within -6..+5 % (J1 Table 5 claims "almost under 5 %");
+                           #   the least-max-error value is 9.5-10 mm. Cross-check: with Cd = 1 the annular hole then costs 0.3-0.6 % of force
+                           #   against the cylinder (J1 Table 1 vs Table 3: 0.5-1.5 %). Plausible bore length through sleeve + housing.
+  axial_position: 0.5      # z_i / L: mid-length (thesis Fig. 2.5, J1 Fig. 7)
+  supply_pressure: 7.0e5   # Pinj [Pa]: default 7 bar (J3 B* measurements; 8 bar max rig supply)
+  supply_pressure_reference: absolute  # absolute | gauge. ABSOLUTE: with it the uncorrected MRE reproduces J1 Table 3 forces within 1 %
+                           #   (0 rpm) and Table 4 flows within 3 %; reading them as gauge overshoots by 18-70 % (forces) and 33-92 % (flows).
+  # Injectors in the order bottom, top, left, right. angle_deg from +X (down) toward +Y.
+  # supply_pressure: null = use injection.supply_pressure; open: false removes the orifice.
+  injectors:
+    bottom: {angle_deg: 0.0, open: true, supply_pressure: null}    # thesis Fig. 2.5: four injectors at 90 deg
+    top: {angle_deg: 180.0, open: true, supply_pressure: null}
+    left: {angle_deg: 90.0, open: true, supply_pressure: null}     # +Y side
+    right: {angle_deg: 270.0, open: true, supply_pressure: null}   # -Y side
+
+discharge:
+  model: eu                # eu (thesis eq. 3.8) | constant | pressure (J1 eq. 13) | unity (uncorrected MRE, J1 Tables 1-4)
+  constant: 0.0097         # J1: constant Cd that fitted the static experiments best (annular profile)
+  closed_voltage: 10.0     # uT [V]: 10 V closes the 45 um pin gap (thesis §2.2.4, PI P-841.3B 45 um at 10 V); Cd ~ (1 - u/uT)
+  eu_in_percent: true      # eq. 3.8 e/h in PERCENT: the only reading reproducing thesis Fig. 3.3 (see injection.cd_eu)
+  eu_pressure_scaling: true  # ASSUMPTION: eq. 3.8 is a 7 bar fit; at other supply pressures scale by Cd13(P)/Cd13(7 bar) (J1 eq. 13 trend)
+  eu_reference_pressure: 7.0e5  # [Pa] pressure of the eq. 3.8 fit (thesis §3.1.1)
+  # Normalisation: eq. 3.8 (~4.5e-5) goes with the CYLINDRICAL profile of thesis eq. 3.4-3.5, J1's Cd (~0.01) with the ANNULAR one;
+  # the annulus (d_int/d0 = 0.85) passes I_ann/I_cyl = 0.4165 % of the cylinder flow, so 0.0097 (annular) = 4.0e-5 (cylindrical):
+  # the factor ~220 between the two sets is the profile, with the same feeding length l0.
+
+actuation:
+  bias_voltage: 5.0        # u0 [V]: thesis/J3/J4 bias on all four piezos
+  # Differential pairs: u_i = u0 + s_i * ux (vertical pair) or + s_i * uy (horizontal pair).
+  # Default: +ux raises the bottom voltage (throttles it) and lowers the top one, so +ux pushes the journal toward +X (down) and
+  # Bxx = dFX/dux > 0, the sign J3 prints (Bxx ~ 17, Byy ~ 13 N/V). Flip the signs to get "+ux opens the bottom".
+  x_pair: {bottom: 1.0, top: -1.0}
+  y_pair: {left: 1.0, right: -1.0}
+
+load:
+  weight_share: 25.0       # [N] along +X: rotor+disc weight carried by the gas bearing. PLACEHOLDER until the rotor model provides it
+                           #   (shaft 2.04 kg + disc 1.5 kg = 34.7 N total, split with the ball bearing: of the order of 20-30 N).
+
+grid:
+  n_theta: 96              # cells around (periodic); grid study in tests/bench: forces converge to < 1 % at 96 x 24 (half length)
+  n_z: 24                  # cells over the modelled axial extent (half length when half: true)
+  half: true               # exploit mid-plane symmetry (all orifices at mid-length, no journal tilt): solve z in [0, L/2]
+  cluster_amp: 3.0         # extra cell density at the orifices (coarse/fine cell size ratio ~ 1 + amp)
+  cluster_width: 2.0       # half-width of the refined band, in orifice radii
+  subsamples: 16           # sub-cell samples per direction for the hole profile integrals (then rescaled to the exact integral)
+
+solver:
+  tolerance: 1.0e-10       # Newton stop: max |residual| / (injected + Couette flux scale)
+  max_iterations: 60
+
+table:
+  speeds_rpm: [0, 500, 1000, 1500, 2000, 2500, 3000, 3500, 4000, 4500, 5000, 5500, 6000, 6500, 7000, 7500, 8000, 8500, 9000, 9500, 10000, 10500, 11000, 11500, 12000]  # 25 speeds over the rig range (turbine up to 12 krpm)
+  whirl_ratio: 1.0         # omega / Omega for K, D (synchronous, thesis §3.1: "by simplicity, the synchronous excitation frequency")
+  cache_dir: null          # null = $AGB_CACHE_DIR or ~/.cache/agb
