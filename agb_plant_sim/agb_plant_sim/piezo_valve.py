@@ -76,7 +76,7 @@ linear stack; Cd falls linearly to 0 at u_eff = 10 V.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 
