@@ -13,6 +13,7 @@ import copy
 import hashlib
 import json
 import math
+import re
 from importlib import resources
 from pathlib import Path
 from typing import Any, Iterable, Mapping
@@ -23,6 +24,26 @@ __all__ = ["ParamError", "Params", "load", "config_path", "parse_override"]
 
 #: package that owns each short parameter-file name
 _OWNERS = ("agb_plant_sim", "agb_controller", "agb_identification", "agb_tools")
+
+
+class _Loader(yaml.SafeLoader):
+    """SafeLoader reading YAML 1.2 floats: PyYAML (YAML 1.1) takes ``1e-6`` or
+    ``-0.18e6`` (no dot or no exponent sign) for strings, a trap in a file of
+    physical constants."""
+
+
+_Loader.add_implicit_resolver(
+    "tag:yaml.org,2002:float",
+    re.compile(r"""^(?:[-+]?(?:[0-9][0-9_]*)\.[0-9_]*(?:[eE][-+]?[0-9]+)?
+                |[-+]?(?:[0-9][0-9_]*)(?:[eE][-+]?[0-9]+)
+                |\.[0-9_]+(?:[eE][-+]?[0-9]+)?
+                |[-+]?\.(?:inf|Inf|INF)
+                |\.(?:nan|NaN|NAN))$""", re.X),
+    list("-+0123456789."))
+
+
+def _yaml_load(text: str):
+    return yaml.load(text, Loader=_Loader)
 
 
 class ParamError(ValueError):
@@ -62,7 +83,7 @@ def parse_override(text: str) -> tuple[str, Any]:
     if not key:
         raise ParamError("--set", text, "empty key")
     try:
-        value = yaml.safe_load(val)
+        value = _yaml_load(val)
     except yaml.YAMLError as exc:
         raise ParamError("--set", key, f"value {val!r} is not valid YAML: {exc}") from None
     return key, value
@@ -198,7 +219,7 @@ def load(name: str | Path, overrides: Iterable[str] | Mapping[str, Any] | None =
     except OSError as exc:
         raise ParamError(str(path), None, f"cannot read: {exc.strerror}") from None
     try:
-        data = yaml.safe_load(text)
+        data = _yaml_load(text)
     except yaml.YAMLError as exc:
         raise ParamError(str(path), None, f"malformed YAML: {exc}") from None
     if not isinstance(data, dict):

@@ -11,7 +11,8 @@ From the first-order form ``z' = A z`` (``z = [q, q']``), eigenvalues
   (the spin direction, +Z) iff ``Im(X conj(Y)) > 0``. The whirl ratio
   ``r = sum 2 Im(X conj(Y)) / sum(|X|^2 + |Y|^2)`` over all nodes is +1 for a
   circular forward orbit, -1 for circular backward, 0 for a straight line;
-  ``direction`` is ``"F"`` if r > 0 else ``"B"``.
+  ``direction`` is ``"F"`` if r > 1e-6, ``"B"`` if r < -1e-6, else ``"L"``
+  (a planar orbit, e.g. at standstill with anisotropic bearings).
 
 Only modes with ``Im(lambda) > 0`` are kept (one of each conjugate pair);
 overdamped real roots are counted in ``n_real``.
@@ -25,7 +26,8 @@ import scipy.linalg as sla
 
 from .assembly import RotorModel
 
-__all__ = ["ModalResult", "modal", "modal_from_state", "whirl_ratio", "undamped_frequencies"]
+__all__ = ["ModalResult", "modal", "modal_from_state", "modal_from_matrices", "whirl_ratio",
+           "undamped_frequencies", "WHIRL_TOL"]
 
 
 @dataclass
@@ -60,27 +62,72 @@ def whirl_ratio(shapes: np.ndarray) -> np.ndarray:
     return num / np.where(den > 0, den, 1.0)
 
 
-def modal_from_state(A: np.ndarray, ndof: int, Omega: float = 0.0,
-                     n_modes: int | None = None, min_freq_hz: float = 1e-6) -> ModalResult:
-    """Modes of a state matrix ``A`` of ``z = [q, q']`` (``ndof`` = len(q))."""
-    lam, V = sla.eig(A, check_finite=False, overwrite_a=False)
-    keep = lam.imag > 2 * np.pi * min_freq_hz
-    n_real = int(np.sum(np.abs(lam.imag) <= 2 * np.pi * min_freq_hz))
-    lam, V = lam[keep], V[:ndof, keep]
-    order = np.argsort(lam.imag)
-    if n_modes is not None:
-        order = order[:n_modes]
-    lam, V = lam[order], V[:, order]
-    # normalise each shape: largest translation = 1 (real, positive)
+def _result(Omega, lam, V, n_real):
+    """Normalise shapes, classify whirl, pack a :class:`ModalResult`."""
+    ndof = V.shape[0]
     tr = np.concatenate([np.arange(0, ndof, 4), np.arange(1, ndof, 4)])
     k = tr[np.argmax(np.abs(V[tr]), axis=0)]
     ref = V[k, np.arange(V.shape[1])]
     V = V / np.where(np.abs(ref) > 0, ref, 1.0)
     r = whirl_ratio(V)
-    zeta = -lam.real / np.abs(lam)
+    direction = ["F" if x > WHIRL_TOL else "B" if x < -WHIRL_TOL else "L" for x in r]
     return ModalResult(Omega=float(Omega), eigenvalues=lam, freq_hz=lam.imag / (2 * np.pi),
-                       zeta=zeta, log_dec=-2 * np.pi * lam.real / lam.imag, whirl=r,
-                       direction=["F" if x > 0 else "B" for x in r], shapes=V, n_real=n_real)
+                       zeta=-lam.real / np.abs(lam), log_dec=-2 * np.pi * lam.real / lam.imag,
+                       whirl=r, direction=direction, shapes=V, n_real=n_real)
+
+
+#: |whirl ratio| below this is a planar (line) orbit, labelled "L" (e.g. at standstill)
+WHIRL_TOL = 1e-6
+
+
+def _select(lam, min_freq_hz, n_modes):
+    w0 = 2 * np.pi * min_freq_hz
+    n_real = int(np.sum(np.abs(lam.imag) <= w0))
+    idx = np.nonzero(lam.imag > w0)[0]
+    idx = idx[np.argsort(lam[idx].imag)]
+    if n_modes is not None:
+        idx = idx[:n_modes]
+    return idx, n_real
+
+
+def modal_from_state(A: np.ndarray, ndof: int, Omega: float = 0.0,
+                     n_modes: int | None = None, min_freq_hz: float = 1e-6) -> ModalResult:
+    """Modes of any state matrix ``A`` of ``z = [q, q']`` (``ndof`` = len(q)), full eig."""
+    lam, V = sla.eig(A, check_finite=False)
+    idx, n_real = _select(lam, min_freq_hz, n_modes)
+    return _result(Omega, lam[idx], V[:ndof, idx], n_real)
+
+
+def modal_from_matrices(M, K, C, Omega: float = 0.0, n_modes: int | None = None,
+                        Minv: np.ndarray | None = None, min_freq_hz: float = 1e-6) -> ModalResult:
+    """Modes of ``M q'' + C q' + K q = 0``. Eigenvalues of the first-order form
+    (``scipy.linalg.eigvals``); when only the first ``n_modes`` (<= 24) are wanted,
+    their shapes come from two steps of inverse iteration on the quadratic pencil
+    ``(lam^2 M + lam C + K) x = 0`` (72x72 solves), which is cheaper than the
+    144x144 eigenvectors; otherwise from the full ``eig``."""
+    n = M.shape[0]
+    Minv = np.linalg.inv(M) if Minv is None else Minv
+    A = np.zeros((2 * n, 2 * n))
+    A[:n, n:] = np.eye(n)
+    A[n:, :n] = -Minv @ K
+    A[n:, n:] = -Minv @ C
+    if n_modes is None or n_modes > 24:
+        return modal_from_state(A, n, Omega, n_modes, min_freq_hz)
+    lam = sla.eigvals(A, check_finite=False)
+    idx, n_real = _select(lam, min_freq_hz, n_modes)
+    lam = lam[idx]
+    V = np.empty((n, lam.size), complex)
+    rng = np.random.default_rng(12345)
+    b0 = rng.standard_normal(n) + 1j * rng.standard_normal(n)
+    for j, l in enumerate(lam):
+        ls = l * (1 + 1e-9) + 1e-9 * abs(l) * 1j
+        P = (ls * ls) * M + ls * C + K
+        lu = sla.lu_factor(P, check_finite=False)
+        x = sla.lu_solve(lu, b0, check_finite=False)
+        x /= np.linalg.norm(x)
+        x = sla.lu_solve(lu, x, check_finite=False)
+        V[:, j] = x / np.linalg.norm(x)
+    return _result(Omega, lam, V, n_real)
 
 
 def modal(model: RotorModel, Omega: float = 0.0, *, omega: float | None = None,
@@ -98,7 +145,11 @@ def modal(model: RotorModel, Omega: float = 0.0, *, omega: float | None = None,
     freq_dep = any(getattr(b, "frequency_dependent", False) for b in bl)
     if iterate is None:
         iterate = freq_dep and omega is None
-    res = modal_from_state(model.state_matrix(Omega, omega, bl), model.ndof, Omega, n_modes)
+    def solve(w, nm):
+        M, K, C = model.matrices(Omega, w, bl)
+        return modal_from_matrices(M, K, C, Omega, nm, model.Minv)
+
+    res = solve(omega, n_modes)
     if not iterate:
         return res
     nm = min(n_modes or 8, len(res.eigenvalues))
@@ -106,7 +157,7 @@ def modal(model: RotorModel, Omega: float = 0.0, *, omega: float | None = None,
     for i in range(nm):
         lam_i = res.eigenvalues[i]
         for _ in range(max_iter):
-            r = modal_from_state(model.state_matrix(Omega, lam_i.imag, bl), model.ndof, Omega)
+            r = solve(lam_i.imag, nm + 4)
             j = int(np.argmin(np.abs(r.eigenvalues - lam_i)))
             new = r.eigenvalues[j]
             done = abs(new - lam_i) <= tol * abs(lam_i)
@@ -118,12 +169,7 @@ def modal(model: RotorModel, Omega: float = 0.0, *, omega: float | None = None,
     lam = np.array(lam_out)
     V = np.array(shapes).T
     order = np.argsort(lam.imag)
-    lam, V = lam[order], V[:, order]
-    wr = whirl_ratio(V)
-    return ModalResult(Omega=float(Omega), eigenvalues=lam, freq_hz=lam.imag / (2 * np.pi),
-                       zeta=-lam.real / np.abs(lam), log_dec=-2 * np.pi * lam.real / lam.imag,
-                       whirl=wr, direction=["F" if x > 0 else "B" for x in wr], shapes=V,
-                       n_real=res.n_real)
+    return _result(Omega, lam[order], V[:, order], res.n_real)
 
 
 def undamped_frequencies(model: RotorModel, fixed_dofs=(), *, include_bearings: bool = False,

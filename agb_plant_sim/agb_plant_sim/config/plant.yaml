@@ -1,0 +1,43 @@
+# Plant used by plant_node (agb_plant_sim/plant_node.py).
+#
+# model: "equivalent_2dof" is the foundation's stand-in for the full
+# finite-element rotor on the MRE gas bearing: the disc as an equivalent
+# 2-DOF (X, Y) mass-spring-damper with the actuator sensitivity B*, an
+# unbalance force and gravity removed (motion about static equilibrium).
+# It exists to prove the ROS 2 plumbing with physically sized numbers;
+# the finite-element + MRE plant replaces it (see README, "Status").
+model: equivalent_2dof
+
+step:
+  dt: 2.0e-4            # [s] 5 kHz: the dSPACE DS1104 loop rate of the rig (thesis sec. 3.3, J4: Ts = 0.2 ms)
+
+equivalent_2dof:
+  # [kg] modal mass referred to the gas bearing, where the film and the valve
+  # forces act: the first modes are rigid-body modes on the gas bearing
+  # (J2), so m = k / w^2 with a direct film stiffness of about 4e6 N/m (the
+  # 1-5e6 N/m range of the MRE model) and w = 2 pi 120 Hz gives about 7 kg.
+  mass: 7.0
+  frequency_x: 120.0    # [Hz] vertical mode: J2 reports the first system frequencies at about 120 and 140 Hz
+  frequency_y: 130.0    # [Hz] horizontal mode: chosen inside 7,000-8,000 rpm (117-133 Hz), where J4 puts the first two critical speeds
+  damping_ratio_x: 0.02 # [-] thesis Fig. 4.2: open-loop damping ratios 0.01-0.07 at 7 bar
+  damping_ratio_y: 0.02 # [-] same source
+  # Actuator sensitivity dF/du [N/V], J3 (7 bar, 0 rpm, u0 = 5 V): |Bxx| 17, |Bxy| 1.5,
+  # |Byx| 0.39, |Byy| 13. Sign: ux > 0 opens the bottom injector (+X side) and closes
+  # the top one, so the film pushes the journal toward -X: direct terms negative.
+  # The cross-term signs are not given in J3; taken negative (assumed).
+  b_star: [[-17.0, -1.5], [-0.39, -13.0]]
+
+unbalance:
+  me: 3.0e-6            # [kg m] assumed: 2 um mass eccentricity of the 1.5 kg disc (ISO 1940 G2.5 at 12 krpm allows ~2 um)
+  phase: 0.0            # [rad] angle of the unbalance at encoder angle 0
+
+limits:
+  displacement: 3.0e-5  # [m] touchdown limit at the disc, assumed: the run-up stops (or flags) beyond it
+
+speed:
+  max_omega: 1256.6370614359173   # [rad/s] 12,000 rpm: turbine limit of the rig (thesis sec. 2.1)
+  max_acceleration: 2000.0        # [rad/s^2] assumed turbine ramp limit (the thesis gives none)
+
+noise:
+  displacement_rms: 0.0  # [m] eddy-current probe noise, off by default (assumed)
+  seed: 1

@@ -1,0 +1,136 @@
+"""Discrete-time plant stepped at the controller sample time.
+
+``DiscretePlant`` advances ż = A z + B u + E f (u valve voltages [V], f
+external force on the disc [N]) exactly over one step with the zero-order
+hold (matrix exponential, computed once), outputs y = C z (disc X, Y [m]).
+``equivalent_2dof`` builds the foundation's stand-in model from
+``config/plant.yaml``; the rotor speed, encoder angle and unbalance force
+are handled by :class:`PlantSimulation`.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from scipy.linalg import expm
+
+from agb_plant_sim.params import Params, load
+
+__all__ = ["DiscretePlant", "PlantSimulation", "equivalent_2dof", "build_plant"]
+
+
+class DiscretePlant:
+    """Exact ZOH discretisation of a continuous LTI model, stepped in place."""
+
+    def __init__(self, A, B, E, C, dt: float):
+        A, B, E, C = (np.atleast_2d(np.asarray(m, float)) for m in (A, B, E, C))
+        n, nu, nf = A.shape[0], B.shape[1], E.shape[1]
+        big = np.zeros((n + nu + nf, n + nu + nf))
+        big[:n, :n], big[:n, n:n + nu], big[:n, n + nu:] = A, B, E
+        phi = expm(big * dt)
+        self.Ad, self.Bd, self.Ed = phi[:n, :n], phi[:n, n:n + nu], phi[:n, n + nu:]
+        self.A, self.B, self.E, self.C, self.dt = A, B, E, C, dt
+        self.z = np.zeros(n)
+
+    def output(self) -> np.ndarray:
+        return self.C @ self.z
+
+    def step(self, u, f) -> np.ndarray:
+        self.z = self.Ad @ self.z + self.Bd @ u + self.Ed @ f
+        return self.output()
+
+
+def equivalent_2dof(p: Params):
+    """(A, B, E, C) of the equivalent 2-DOF disc model: states [x, y, ẋ, ẏ]."""
+    s = p.section("equivalent_2dof")
+    m = s.float("mass", positive=True)
+    w = 2 * math.pi * np.array([s.float("frequency_x", positive=True), s.float("frequency_y", positive=True)])
+    zeta = np.array([s.float("damping_ratio_x", nonnegative=True), s.float("damping_ratio_y", nonnegative=True)])
+    b_star = _matrix(s, "b_star")
+    K, Dm = np.diag(m * w**2), np.diag(2 * zeta * m * w)
+    A = np.block([[np.zeros((2, 2)), np.eye(2)], [-K / m, -Dm / m]])
+    B = np.vstack([np.zeros((2, 2)), b_star / m])
+    E = np.vstack([np.zeros((2, 2)), np.eye(2) / m])
+    C = np.hstack([np.eye(2), np.zeros((2, 2))])
+    return A, B, E, C
+
+
+def _matrix(s: Params, key: str) -> np.ndarray:
+    from agb_plant_sim.params import ParamError
+    raw = s.get_any(key)
+    try:
+        mat = np.array(raw, dtype=float)
+    except (TypeError, ValueError):
+        raise ParamError(s.source, s.prefix + key, f"expected a 2x2 matrix, got {raw!r}") from None
+    if mat.shape != (2, 2) or not np.all(np.isfinite(mat)):
+        raise ParamError(s.source, s.prefix + key, f"expected a finite 2x2 matrix, got {raw!r}")
+    return mat
+
+
+def build_plant(p: Params) -> DiscretePlant:
+    model = p.str("model", choices=("equivalent_2dof",))
+    dt = p.float("step.dt", positive=True)
+    if model == "equivalent_2dof":
+        return DiscretePlant(*equivalent_2dof(p), dt=dt)
+    raise AssertionError(model)  # pragma: no cover - choices checked above
+
+
+class PlantSimulation:
+    """Plant plus drive: speed ramp, encoder angle, unbalance and impacts.
+
+    ``step(u, f_ext)`` advances one sample: the speed ramps toward the
+    set-point at the commanded rate, the unbalance force me·Ω² rotates with
+    the encoder angle, and the returned dict holds the outputs.
+    """
+
+    def __init__(self, params: Params | None = None, overrides=None):
+        self.params = params if params is not None else load("plant", overrides)
+        p = self.params
+        self.plant = build_plant(p)
+        self.dt = self.plant.dt
+        self.me = p.float("unbalance.me", nonnegative=True)
+        self.unb_phase = p.float("unbalance.phase")
+        self.limit = p.float("limits.displacement", positive=True)
+        self.max_omega = p.float("speed.max_omega", positive=True)
+        self.max_acc = p.float("speed.max_acceleration", positive=True)
+        self.noise = p.float("noise.displacement_rms", nonnegative=True)
+        self.rng = np.random.default_rng(p.int("noise.seed"))
+        self.k = 0
+        self.omega = 0.0
+        self.angle = 0.0
+        self.omega_target = 0.0
+        self.acceleration = self.max_acc
+        self.touchdown = False
+
+    def set_speed(self, omega: float, acceleration: float = 0.0) -> None:
+        """Speed set-point [rad/s] clamped to [0, max]; ramp rate [rad/s²]
+        (0 or above the limit: the drive's maximum)."""
+        if not (math.isfinite(omega) and math.isfinite(acceleration)):
+            raise ValueError(f"non-finite speed command ({omega}, {acceleration})")
+        self.omega_target = min(max(omega, 0.0), self.max_omega)
+        acc = abs(acceleration)
+        self.acceleration = self.max_acc if acc == 0 or acc > self.max_acc else acc
+
+    def unbalance_force(self) -> np.ndarray:
+        a = self.angle + self.unb_phase
+        return self.me * self.omega**2 * np.array([math.cos(a), math.sin(a)])
+
+    def step(self, u, f_ext=(0.0, 0.0)) -> dict:
+        u = np.asarray(u, float)
+        f = self.unbalance_force() + np.asarray(f_ext, float)
+        y = self.plant.step(u, f)
+        dw = self.omega_target - self.omega
+        self.omega += math.copysign(min(abs(dw), self.acceleration * self.dt), dw)
+        self.angle = (self.angle + self.omega * self.dt) % (2 * math.pi)
+        self.k += 1
+        if self.noise:
+            y = y + self.rng.normal(0.0, self.noise, 2)
+        if math.hypot(y[0], y[1]) > self.limit:
+            self.touchdown = True
+        return {"step": self.k, "x": float(y[0]), "y": float(y[1]),
+                "omega": self.omega, "angle": self.angle, "touchdown": self.touchdown}
+
+    def measurement(self) -> dict:
+        y = self.plant.output()
+        return {"step": self.k, "x": float(y[0]), "y": float(y[1]),
+                "omega": self.omega, "angle": self.angle, "touchdown": self.touchdown}
