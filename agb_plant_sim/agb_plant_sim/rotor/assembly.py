@@ -102,11 +102,15 @@ class RotorModel:
         self.M = 0.5 * (M + M.T)
         self.K_shaft = 0.5 * (K + K.T)
         self.G = 0.5 * (G - G.T)
-        self._Minv = np.linalg.inv(self.M)
+        self._Minv = None
 
     # ------------------------------------------------------------------ queries
     @property
     def Minv(self) -> np.ndarray:
+        """Inverse mass matrix, computed on first use (M may be singular for a
+        massless shaft, which only closed-form tests build)."""
+        if self._Minv is None:
+            self._Minv = np.linalg.inv(self.M)
         return self._Minv
 
     def shaft_mass(self) -> float:
@@ -150,6 +154,6 @@ class RotorModel:
         n = self.ndof
         A = np.zeros((2 * n, 2 * n))
         A[:n, n:] = np.eye(n)
-        A[n:, :n] = -self._Minv @ K
-        A[n:, n:] = -self._Minv @ C
+        A[n:, :n] = -self.Minv @ K
+        A[n:, n:] = -self.Minv @ C
         return A
