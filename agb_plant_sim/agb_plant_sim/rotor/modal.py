@@ -138,8 +138,9 @@ def modal(model: RotorModel, Omega: float = 0.0, *, omega: float | None = None,
     Bearing coefficients are taken at whirl ``omega`` (default synchronous,
     ``omega = Omega``). If a bearing is frequency dependent and ``iterate`` is not
     False, each of the first ``n_modes`` modes (default 8) is iterated to its own
-    whirl frequency (``omega = Im lambda``), fixed-point on the eigenvalue closest
-    to the previous one.
+    whirl frequency (``omega = Im lambda``): fixed-point iteration
+    ``omega_{k+1} = Im lambda_i(omega_k)`` on the i-th branch of the sorted spectrum
+    (converges when the coefficients vary slowly with frequency, |d w_i/d omega| < 1).
     """
     bl = model.bearings if bearings is None else bearings
     freq_dep = any(getattr(b, "frequency_dependent", False) for b in bl)
@@ -157,9 +158,9 @@ def modal(model: RotorModel, Omega: float = 0.0, *, omega: float | None = None,
     for i in range(nm):
         lam_i = res.eigenvalues[i]
         for _ in range(max_iter):
-            r = solve(lam_i.imag, nm + 4)
-            j = int(np.argmin(np.abs(r.eigenvalues - lam_i)))
-            new = r.eigenvalues[j]
+            r = solve(lam_i.imag, nm)
+            new = r.eigenvalues[i]          # branch i of the sorted spectrum (continuous in omega)
+            j = i
             done = abs(new - lam_i) <= tol * abs(lam_i)
             lam_i, shape = new, r.shapes[:, j]
             if done:
