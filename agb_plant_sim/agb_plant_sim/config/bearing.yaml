@@ -19,7 +19,7 @@ injection:
   profile: cylindrical     # cylindrical (thesis eqs. 3.4-3.5, used with Cd(e,u) in ch. 3) | annular (J1 eq. 6/14)
   orifice_diameter: 2.0e-3 # d0 [m]: thesis §2.2.3 / J1 (2 mm orifices)
   pin_diameter: 1.7e-3     # d_int [m]: J1 eq. 6, diameter of the final section of the plastic pin (annular profile only)
-  feeding_length: 10.0e-3  # l0 [m]: NOT GIVEN in the thesis (J1 eq. 5). Calibrated: with the annular profile and Cd(Pinj) of J1 eq. 13
+  feeding_length: 9.5e-3   # l0 [m]: NOT GIVEN in the thesis (J1 eq. 5). Calibrated: with the annular profile and Cd(Pinj) of J1 eq. 13
                            #   this solver reproduces the CFD mass flows of J1 Table 4 within -6..+5 % (J1 Table 5 claims "almost under 5 %");
                            #   the least-max-error value is 9.5-10 mm. Cross-check: with Cd = 1 the annular hole then costs 0.3-0.6 % of force
                            #   against the cylinder (J1 Table 1 vs Table 3: 0.5-1.5 %). Plausible bore length through sleeve + housing.
