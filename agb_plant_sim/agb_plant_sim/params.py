@@ -60,7 +60,9 @@ def config_path(name: str) -> Path:
     searched in the ``config/`` folder of each agb package; a path that exists
     is returned unchanged."""
     p = Path(name)
-    if p.suffix in (".yaml", ".yml") and p.exists():
+    if p.exists() or len(p.parts) > 1:          # an explicit path
+        if not p.is_file():
+            raise ParamError(str(name), None, "parameter file not found")
         return p
     fname = p.name if p.suffix else f"{name}.yaml"
     for pkg in _OWNERS:

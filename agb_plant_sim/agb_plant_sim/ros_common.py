@@ -14,7 +14,7 @@ import sys
 
 import rclpy
 from builtin_interfaces.msg import Time
-from rclpy.executors import SingleThreadedExecutor
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 
 from agb_plant_sim.params import ParamError, Params, load
 
@@ -56,8 +56,15 @@ def run_node(factory, args=None) -> int:
         executor = SingleThreadedExecutor()
         executor.add_node(node)
         while rclpy.ok() and not getattr(node, "done", False):
-            executor.spin_once(timeout_sec=0.1)
-    except KeyboardInterrupt:
+            try:
+                executor.spin_once(timeout_sec=0.1)
+            except Exception:
+                if rclpy.ok():
+                    raise
+                # SIGINT/SIGTERM shut the context down while a callback was
+                # publishing: that is the normal way to stop
+                break
+    except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
         if node is not None:

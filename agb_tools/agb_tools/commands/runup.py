@@ -1,0 +1,76 @@
+"""``agb runup``: run-ups over ROS 2 (one per controller mode), bags and figures."""
+from __future__ import annotations
+
+import math
+
+from agb_plant_sim.params import load
+from agb_tools.cli import Result, UserError
+
+
+def register(sub, common):
+    p = sub.add_parser("runup", parents=[common],
+                       help="unbalance run-up over ROS 2 with bag and envelope figure")
+    p.add_argument("--modes", default="off,pid",
+                   help="comma-separated controller modes to run (off, p, pid); default off,pid")
+    p.add_argument("--from", dest="start_rpm", type=float, default=1000.0, help="start speed [rpm]")
+    p.add_argument("--to", dest="end_rpm", type=float, default=11000.0, help="end speed [rpm]")
+    p.add_argument("--rate", type=float, default=4000.0, help="ramp rate [rpm/s]")
+    p.add_argument("--controller-set", dest="controller_overrides", action="append", default=[],
+                   metavar="KEY=VALUE", help="override a controller parameter (repeatable)")
+    p.add_argument("--quiet", action="store_true", help="no progress lines")
+    p.set_defaults(func=run)
+
+
+def run(args) -> Result:
+    from agb_tools.analysis import amplitude_at, envelope, runup_arrays, synchronous_amplitude
+    from agb_tools.figures import runup_envelope_figure
+    from agb_tools.runup import RunupConfig, print_progress, run_runup
+
+    modes = [m.strip() for m in args.modes.split(",") if m.strip()]
+    bad = [m for m in modes if m not in ("off", "p", "pid")]
+    if bad or not modes:
+        raise UserError(f"--modes: unknown mode(s) {bad or modes}; choose from off, p, pid")
+    for name, v in (("--from", args.start_rpm), ("--to", args.end_rpm), ("--rate", args.rate)):
+        if not math.isfinite(v) or v < 0:
+            raise UserError(f"{name} must be a finite non-negative number, got {v}")
+    if args.end_rpm <= args.start_rpm or args.rate <= 0:
+        raise UserError("need --to > --from and --rate > 0")
+    plant = load("plant", args.overrides)           # validates the overrides up front
+    limit = plant.float("limits.displacement", positive=True)
+    max_rpm = plant.float("speed.max_omega") * 60 / (2 * math.pi)
+    if args.end_rpm > max_rpm + 1e-6:
+        raise UserError(f"--to {args.end_rpm:.0f} rpm exceeds the drive limit {max_rpm:.0f} rpm")
+    load("controller", args.controller_overrides)
+
+    curves, runs, lines = {}, {}, []
+    for mode in modes:
+        bag = args.out / "bags" / f"runup_{mode}"
+        res = run_runup(RunupConfig(mode=mode, start_rpm=args.start_rpm, end_rpm=args.end_rpm,
+                                    rate_rpm_s=args.rate, bag=bag, plant_overrides=args.overrides,
+                                    controller_overrides=args.controller_overrides),
+                        progress=None if args.quiet or args.json else print_progress)
+        arr = runup_arrays(bag)
+        env, sync = envelope(arr), synchronous_amplitude(arr)
+        curves[mode] = {"envelope": env, "sync": sync}
+        i = int(env["peak"].argmax())
+        at7k = amplitude_at(sync["rpm"], (sync["x_amp"] ** 2 + sync["y_amp"] ** 2) ** 0.5, 7000.0) \
+            if sync["rpm"].min() <= 7000 <= sync["rpm"].max() else None
+        runs[mode] = {"bag": str(bag), "steps": res.steps, "sim_time_s": res.sim_time,
+                      "wall_time_s": res.wall_time, "peak_radial_m": float(env["peak"][i]),
+                      "peak_rpm": float(env["rpm"][i]), "touchdown_samples": res.touchdown_samples,
+                      "sync_1x_at_7000rpm_m": at7k, "missed_commands": res.missed_commands}
+        lines.append(f"{mode:>4}: peak {env['peak'][i] * 1e6:7.2f} um at {env['rpm'][i]:6.0f} rpm, "
+                     f"1X at 7000 rpm {at7k * 1e6 if at7k is not None else float('nan'):6.2f} um, "
+                     f"touchdown samples {res.touchdown_samples}, "
+                     f"{res.steps} steps in {res.wall_time:.1f} s wall -> {bag}")
+    fig = runup_envelope_figure(curves, limit, args.out / "runup_envelope.png",
+                                f"Run-up {args.start_rpm:.0f}-{args.end_rpm:.0f} rpm at {args.rate:.0f} rpm/s "
+                                f"(plant model: {plant.str('model')})")
+    data = {"modes": runs, "limit_m": limit, "plant_model": plant.str("model")}
+    if "off" in runs and len(runs) > 1:
+        ref = runs["off"]["sync_1x_at_7000rpm_m"]
+        for m, r in runs.items():
+            if m != "off" and ref and r["sync_1x_at_7000rpm_m"] is not None:
+                r["reduction_at_7000rpm_pct"] = 100 * (1 - r["sync_1x_at_7000rpm_m"] / ref)
+                lines.append(f"{m}: 1X amplitude at 7000 rpm reduced by {r['reduction_at_7000rpm_pct']:.0f} % vs off")
+    return Result(data, "\n".join(lines), [fig])

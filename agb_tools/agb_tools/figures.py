@@ -1,0 +1,40 @@
+"""Figures (PNG) of agb results; matplotlib with the Agg backend."""
+from __future__ import annotations
+
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+
+__all__ = ["runup_envelope_figure"]
+
+_STYLE = {"off": dict(color="0.35", ls="--"), "p": dict(color="tab:orange"),
+          "pid": dict(color="tab:blue"), "lqr": dict(color="tab:green")}
+
+
+def runup_envelope_figure(curves: dict, limit: float, path: str | Path, title: str = "") -> str:
+    """Run-up envelope (J4 Fig. 9 style): peak radial disc displacement and
+    1X amplitude against speed, one line per controller mode."""
+    fig, (ax1, ax2) = plt.subplots(2, 1, figsize=(8, 7), sharex=True)
+    for mode, c in curves.items():
+        st = _STYLE.get(mode, {})
+        ax1.plot(c["envelope"]["rpm"], c["envelope"]["peak"] * 1e6, label=mode, **st)
+        ax2.plot(c["sync"]["rpm"], c["sync"]["x_amp"] * 1e6, label=f"{mode}: X (vertical)", **st)
+        ax2.plot(c["sync"]["rpm"], c["sync"]["y_amp"] * 1e6, label=f"{mode}: Y (horizontal)",
+                 **{**st, "alpha": 0.6, "lw": 0.9})
+    ax1.axhline(limit * 1e6, color="tab:red", lw=1.0, label="displacement limit")
+    ax1.set_ylabel("peak radial displacement [µm]")
+    ax2.set_ylabel("1X amplitude [µm]")
+    ax2.set_xlabel("rotor speed [rpm]")
+    for ax in (ax1, ax2):
+        ax.grid(True, alpha=0.3)
+        ax.legend(fontsize=8)
+    ax1.set_title(title or "Unbalance run-up at the disc")
+    fig.tight_layout()
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return str(path)
