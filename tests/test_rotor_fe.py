@@ -196,3 +196,30 @@ def test_whirl_classification_of_circular_orbits():
     q[0, 0], q[1, 0] = 1, -1j          # x = cos wt, y = sin wt: X -> Y, forward
     q[0, 1], q[1, 1] = 1, 1j           # backward
     assert np.allclose(whirl_ratio(q), [1, -1])
+
+
+def test_shaft_inertia_and_gyroscopic_matrix_of_rigid_motions():
+    """Sign and size of the shaft's distributed G: for rigid tilts about the mid-point
+    (theta_x: y = -(z - zc) theta_x; theta_y: x = +(z - zc) theta_y, as dy/dz = -theta_x,
+    dx/dz = +theta_y) the assembled matrices must give exactly the rigid-body inertias of
+    a stepped shaft: u_ax' G u_ay = +Ip (same sign as a disc), u' M u = Id about zc,
+    translation mass = m. Exact (the shape functions reproduce rigid motions)."""
+    L = np.array([0.01, 0.03, 0.02, 0.05, 0.04])
+    od = np.array([0.03, 0.04, 0.022, 0.03, 0.01])
+    m = RotorModel(L, od, E, GS, RHO, NU)
+    z = m.z
+    A, I = np.pi * od ** 2 / 4, np.pi * od ** 4 / 64
+    mass = np.sum(RHO * A * L)
+    zc = np.sum(RHO * A * L * 0.5 * (z[:-1] + z[1:])) / mass
+    ua = np.zeros(m.ndof); ua[1::4] = -(z - zc); ua[2::4] = 1.0
+    ub = np.zeros(m.ndof); ub[0::4] = z - zc; ub[3::4] = 1.0
+    ut = np.zeros(m.ndof); ut[0::4] = 1.0
+    Ip = np.sum(RHO * 2 * I * L)
+    a0, a1 = z[:-1] - zc, z[1:] - zc
+    Id = np.sum(RHO * A * (a1 ** 3 - a0 ** 3) / 3 + RHO * I * L)
+    assert ua @ m.G @ ub == pytest.approx(Ip, rel=1e-10)
+    assert ub @ m.G @ ua == pytest.approx(-Ip, rel=1e-10)
+    assert ua @ m.M @ ua == pytest.approx(Id, rel=1e-10)
+    assert ub @ m.M @ ub == pytest.approx(Id, rel=1e-10)
+    assert ut @ m.M @ ut == pytest.approx(mass, rel=1e-12)
+    assert np.allclose(m.K_shaft @ ua, 0, atol=1e-6) and np.allclose(m.K_shaft @ ub, 0, atol=1e-6)
