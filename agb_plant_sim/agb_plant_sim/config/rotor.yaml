@@ -71,7 +71,7 @@ shaft:
       lengths: [0.025, 0.025]     # [assumed] 50 mm sleeve, a little longer than the 40 mm bearing [thesis Tab. 2.1]
       material: shaft_steel       # core material [thesis]
       sleeve_material: sleeve_steel  # [thesis §2.1.1] 34CrNiMo6
-      stiffness_fraction: 1.0     # [assumed] share of the sleeve's EI/GA that acts (1 = shrink fit bonds it fully; 0 = mass only). Moves the 2nd pair by < 1 %
+      stiffness_fraction: 1.0     # [assumed] share of the sleeve's EI/GA that acts (1 = shrink fit bonds it fully; 0 = mass only). 0 lowers the 1st pair 2-2.6 %, the 2nd < 0.6 %
     - name: shoulder
       od: 0.030                   # [thesis figure] 30 mm
       lengths: [0.070]            # [calibrated] 70 mm: fit of the 120/269 and 140/290 Hz pairing (see above)

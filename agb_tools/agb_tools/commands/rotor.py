@@ -214,9 +214,10 @@ def _plot_unbalance(u, out: Path, me, node) -> Path:
     a1.set_title(f"unbalance response at node {node}, m e = {me * 1e6:.1f} g mm")
     a1.grid(alpha=0.3, which="both")
     a1.legend()
-    a2.plot(s, u["phase_x_deg"], label="x")
-    a2.plot(s, u["phase_y_deg"], label="y")
-    a2.set_ylabel("phase lag [deg]")
+    a2.plot(s, np.degrees(np.unwrap(np.radians(u["phase_x_deg"]))), label="x")
+    a2.plot(s, np.degrees(np.unwrap(np.radians(u["phase_y_deg"]))), label="y")
+    a2.set_ylabel("phase lag [deg] (unwrapped)")
+    a2.legend()
     a2.set_xlabel("spin speed [rpm]")
     a2.grid(alpha=0.3)
     path = out / "rotor_unbalance.png"
