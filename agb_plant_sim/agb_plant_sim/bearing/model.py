@@ -76,15 +76,22 @@ class StaticResult:
 
 @dataclass
 class Equilibrium:
+    """Journal equilibrium: displacement (eX, eY) m under ``load`` (N, +X
+    down), Newton ``iterations``, the ``static`` solution there, clearance h0."""
     eX: float
     eY: float
     load: np.ndarray
     iterations: int
     static: StaticResult
+    h0: float = float("nan")
 
     @property
     def eccentricity_ratio(self) -> float:
-        return float(np.hypot(self.eX, self.eY) / self.static_h0) if hasattr(self, "static_h0") else float("nan")
+        return float(np.hypot(self.eX, self.eY) / self.h0)
+
+    def to_dict(self) -> dict:
+        return dict(eX=self.eX, eY=self.eY, eccentricity_ratio=self.eccentricity_ratio, load=self.load,
+                    iterations=self.iterations, static=self.static.to_dict())
 
 
 @dataclass
@@ -301,4 +308,4 @@ class GasBearing:
             return c.static.force, c.K, c.static
 
         e, s, it = solve_equilibrium(fk, Wl, self.h0, e0=e0, tol=tol)
-        return Equilibrium(float(e[0]), float(e[1]), Wl, it, s)
+        return Equilibrium(float(e[0]), float(e[1]), Wl, it, s, self.h0)
