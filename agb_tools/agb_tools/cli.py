@@ -107,4 +107,7 @@ def main(argv: list[str] | None = None) -> int:
 
 
 if __name__ == "__main__":  # pragma: no cover
-    sys.exit(main())
+    # `python -m agb_tools.cli`: run the imported module's main, so that the
+    # exception classes the subcommands raise are the ones caught above
+    from agb_tools.cli import main as _main
+    sys.exit(_main())

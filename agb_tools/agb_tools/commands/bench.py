@@ -1,0 +1,47 @@
+"""``agb bench [NAME ...]``: run the benchmark scripts ``bench/bench_NAME.py``.
+
+Benchmarks print timings and ratios; they are not tests. Each runs in its
+own process with BLAS/OpenMP pinned to one thread (timings on these 2-core
+machines vary 3-15x otherwise).
+"""
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+from agb_tools.cli import Result, UserError
+
+
+def register(sub, common):
+    p = sub.add_parser("bench", parents=[common], help="run benchmarks (bench/bench_*.py)")
+    p.add_argument("names", nargs="*", help="benchmarks to run (default: all); e.g. rotor bearing ros_loop")
+    p.add_argument("--bench-dir", type=Path, default=None,
+                   help="folder of bench_*.py scripts (default: ./bench, else the checkout's)")
+    p.set_defaults(func=run)
+
+
+def _bench_dir(arg: Path | None) -> Path:
+    for cand in [arg, Path.cwd() / "bench", Path(__file__).resolve().parents[3] / "bench"]:
+        if cand is not None and cand.is_dir():
+            return cand
+    raise UserError("no bench/ folder found: run from the agb checkout or pass --bench-dir")
+
+
+def run(args) -> Result:
+    folder = _bench_dir(args.bench_dir)
+    scripts = {p.stem[len("bench_"):]: p for p in sorted(folder.glob("bench_*.py"))}
+    names = args.names or list(scripts)
+    unknown = [n for n in names if n not in scripts]
+    if unknown:
+        raise UserError(f"unknown benchmark(s) {unknown}; available: {', '.join(scripts)}")
+    env = dict(os.environ, OMP_NUM_THREADS="1", OPENBLAS_NUM_THREADS="1", MKL_NUM_THREADS="1")
+    outputs, lines = {}, []
+    for n in names:
+        proc = subprocess.run([sys.executable, str(scripts[n])], env=env, capture_output=True, text=True)
+        outputs[n] = {"returncode": proc.returncode, "output": proc.stdout}
+        lines.append(f"== bench {n} ({scripts[n]}) ==\n{proc.stdout.rstrip()}")
+        if proc.returncode:
+            lines.append(f"   FAILED ({proc.returncode}): {proc.stderr.strip()[-2000:]}")
+    return Result({"benchmarks": outputs}, "\n".join(lines))

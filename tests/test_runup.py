@@ -1,0 +1,99 @@
+"""Closed-loop run-up over ROS 2 (plant, controller, run-up profile and
+recorder nodes on a real executor) recorded into a rosbag2 bag and read
+back; the recorder leaves a complete bag when destroyed mid-run."""
+from __future__ import annotations
+
+import json
+import math
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from agb_tools.analysis import runup_arrays, synchronous_amplitude
+from agb_tools.bag import BagError, fields, read_bag
+from agb_tools.runup import RunupConfig, run_runup
+
+pytestmark = pytest.mark.ros
+
+
+@pytest.fixture(scope="module")
+def runups(tmp_path_factory):
+    out = tmp_path_factory.mktemp("runup")
+    res = {}
+    for mode in ("off", "pid"):
+        res[mode] = run_runup(RunupConfig(mode=mode, start_rpm=6000, end_rpm=9000, rate_rpm_s=3000,
+                                          dwell=0.05, hold=0.02, bag=out / mode,
+                                          namespace=f"/ru_{mode}"))
+    return res
+
+
+def test_bag_is_complete_and_consistent(runups):
+    r = runups["pid"]
+    bag = read_bag(r.bag)
+    disp = fields(bag["/ru_pid/displacement"], "step", "x", "y")
+    cmd = fields(bag["/ru_pid/valve_command"], "step", "ux", "uy")
+    # lock-step: every step recorded once, every measurement answered by a command
+    assert np.array_equal(disp["step"], np.arange(disp["step"][0], disp["step"][-1] + 1))
+    assert len(disp["step"]) >= r.steps - 2
+    assert set(cmd["step"]) == set(disp["step"][:len(cmd["step"])])
+    assert r.missed_commands == 0 and r.rejected_commands == 0
+    assert np.all(np.isfinite(disp["x"])) and np.all(np.abs(cmd["ux"]) <= 5.0)
+    t = np.array([t for t, _ in bag["/ru_pid/displacement"]])
+    assert np.all(np.diff(t) >= 0)
+    assert (t[-1] - t[0]) * 1e-9 == pytest.approx(r.sim_time, abs=1e-3)   # stamped with simulated time
+
+
+def test_pid_reduces_the_synchronous_response_at_the_critical_speed(runups):
+    """Crossing the X critical speed (120 Hz = 7200 rpm of the 2-DOF model):
+    the PID's added damping cuts the 1X peak; the thesis reports > 50 %."""
+    peaks = {}
+    for mode, r in runups.items():
+        s = synchronous_amplitude(runup_arrays(r.bag, f"/ru_{mode}"))
+        peaks[mode] = s["x_amp"].max()
+    assert peaks["pid"] < 0.5 * peaks["off"]
+
+
+def test_recorder_destroyed_mid_run_leaves_a_readable_bag(tmp_path, executor, ros_context):
+    from rclpy.node import Node
+    from agb_msgs.msg import DiscDisplacement
+    from agb_tools.recorder_node import RecorderNode
+
+    rec = RecorderNode(bag=str(tmp_path / "b"), topics=["d"], context=ros_context,
+                       types={"d": "agb_msgs/msg/DiscDisplacement"})
+    src = Node("src", context=ros_context)
+    pub = src.create_publisher(DiscDisplacement, "d", 100)
+    executor.add_node(rec)
+    executor.add_node(src)
+    assert executor.spin_until(lambda: pub.get_subscription_count() > 0)
+    for k in range(50):
+        pub.publish(DiscDisplacement(step=k, x=1e-6 * k))
+    assert executor.spin_until(lambda: rec.writer.counts["/d"] == 50)
+    executor.remove_node(rec)
+    rec.destroy_node()                       # e.g. SIGTERM -> run_node -> destroy
+    msgs = read_bag(tmp_path / "b")["/d"]
+    assert [m.step for _, m in msgs] == list(range(50))
+
+
+def test_incomplete_bag_is_refused_clearly(tmp_path):
+    (tmp_path / "x").mkdir()
+    with pytest.raises(BagError, match="no metadata.yaml"):
+        read_bag(tmp_path / "x")
+
+
+def test_agb_runup_cli_json(tmp_path):
+    r = subprocess.run([sys.executable, "-m", "agb_tools.cli", "runup", "--modes", "pid", "--from", "6000",
+                        "--to", "7000", "--rate", "5000", "--out", str(tmp_path), "--json"],
+                       capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0, r.stderr
+    doc = json.loads(r.stdout)
+    assert doc["modes"]["pid"]["steps"] > 1000
+    assert (tmp_path / "runup_envelope.png").stat().st_size > 10_000
+    assert (tmp_path / "bags" / "runup_pid" / "metadata.yaml").exists()
+
+
+def test_agb_runup_cli_rejects_bad_speeds(tmp_path):
+    r = subprocess.run([sys.executable, "-m", "agb_tools.cli", "runup", "--to", "nan", "--out", str(tmp_path)],
+                       capture_output=True, text=True, timeout=60)
+    assert r.returncode == 2 and "--to" in r.stderr and "Traceback" not in r.stderr
