@@ -142,7 +142,7 @@ def test_fig17_equilibrium_rises_with_pressure():
     # J1 Fig. 17: 0 rpm, bottom injector, Cd = 0.0097, 3-8 bar: the journal rises
     # monotonically with supply pressure (eX, positive down, decreases).
     base = GasBearing(overrides=ONE + ["discharge.model=constant", "grid.n_theta=64", "grid.n_z=16"])
-    ex = [base.with_overrides([f"injection.supply_pressure={pb}e5"]).equilibrium(25.0, 0.0, 0.0, voltages=0.0).eX
+    ex = [base.with_overrides([f"injection.supply_pressure={pb}e5"]).equilibrium(None, 0.0, 0.0, voltages=0.0).eX
           for pb in (3, 4, 5, 6, 7, 8)]
     assert np.all(np.diff(ex) < 0), ex
 
@@ -157,7 +157,7 @@ def test_fig41_equilibrium_vs_pressure_and_speed():
     up = {}
     for pb in (4, 6, 8):
         gb = base.with_overrides([f"injection.supply_pressure={pb}e5"])
-        up[pb] = np.array([-gb.equilibrium(25.0, 0.0, rpm_to_rad(r), voltages=0.0).eX for r in (200, 2000, 4000)])
+        up[pb] = np.array([-gb.equilibrium(None, 0.0, rpm_to_rad(r), voltages=0.0).eX for r in (200, 2000, 4000)])
     assert np.all(up[4] < up[6]) and np.all(up[6] < up[8])
     for v in up.values():
         assert np.all((v > -6e-6) & (v < 8e-6))

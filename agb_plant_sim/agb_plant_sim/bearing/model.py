@@ -146,6 +146,7 @@ class GasBearing:
                                 eu_pressure_scaling=dis.bool("eu_pressure_scaling"),
                                 eu_reference_pressure=dis.float("eu_reference_pressure", positive=True))
         self.eu_percent = dis.bool("eu_in_percent")
+        self.cd_scale = dis.float("scale", nonnegative=True)
         act = p.section("actuation")
         self.bias = act.float("bias_voltage")
         self.S = np.zeros((4, 2))
@@ -227,9 +228,10 @@ class GasBearing:
             e_pct = -100.0 * (eX * c + eY * s) / self.h0
             scale = 1.0 if self.eu_percent else 0.01
             val, de, dv = self.cd_model(self.ps_nominal[k], e_pct * scale, volts[i])
-            cd[k], du[k] = val, dv
-            dx[k] = de * scale * (-100.0 * c / self.h0)
-            dy[k] = de * scale * (-100.0 * s / self.h0)
+            m = self.cd_scale
+            cd[k], du[k] = m * val, m * dv
+            dx[k] = m * de * scale * (-100.0 * c / self.h0)
+            dy[k] = m * de * scale * (-100.0 * s / self.h0)
         return cd, dx, dy, du
 
     # -------------------------------------------------------------------- API

@@ -37,6 +37,8 @@ injection:
 
 discharge:
   model: eu                # eu (thesis eq. 3.8) | constant | pressure (J1 eq. 13) | unity (uncorrected MRE, J1 Tables 1-4)
+  scale: 1.0               # multiplier on every Cd (sensitivity studies; 1 = calibrated model). E.g. 0.5 brings B* at 7 bar/0 rpm/5 V to
+                           #   16.3/16.4 N/V (J3: 17/13) and K to 12 MN/m; not the default because l0 and Cd are calibrated on J1's CFD flows.
   constant: 0.0097         # J1: constant Cd that fitted the static experiments best (annular profile)
   closed_voltage: 10.0     # uT [V]: 10 V closes the 45 um pin gap (thesis §2.2.4, PI P-841.3B 45 um at 10 V); Cd ~ (1 - u/uT)
   eu_in_percent: true      # eq. 3.8 e/h in PERCENT: the only reading reproducing thesis Fig. 3.3 (see injection.cd_eu)
@@ -55,8 +57,9 @@ actuation:
   y_pair: {left: 1.0, right: -1.0}
 
 load:
-  weight_share: 25.0       # [N] along +X: rotor+disc weight carried by the gas bearing. PLACEHOLDER until the rotor model provides it
-                           #   (shaft 2.04 kg + disc 1.5 kg = 34.7 N total, split with the ball bearing: of the order of 20-30 N).
+  weight_share: 35.2       # [N] along +X: gas-bearing share of the shaft + disc weight. Default = agb_plant_sim.rotor.rig.gas_bearing_static_load()
+                           #   at the time of writing (35.2 N; the overhung disc puts more than half of the 34.7 N total on the gas bearing).
+                           #   Callers (rotor/plant) pass their own value to GasBearing.equilibrium(load_x=...); this is only the CLI/table default.
 
 grid:
   n_theta: 96              # cells around (periodic); grid study in tests/bench: forces converge to < 1 % at 96 x 24 (half length)
