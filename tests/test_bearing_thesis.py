@@ -162,3 +162,14 @@ def test_fig41_equilibrium_vs_pressure_and_speed():
     for v in up.values():
         assert np.all((v > -6e-6) & (v < 8e-6))
         assert np.ptp(v) < 0.5e-6
+
+
+def test_cd_models_close_at_ut_and_fall_with_voltage():
+    from agb_plant_sim.bearing.injection import CdModel
+    for kind in ("eu", "constant", "pressure", "unity"):
+        m = CdModel(kind=kind)
+        for e in (-50.0, 0.0, 40.0):
+            cds = [m(7e5, e, u)[0] for u in np.linspace(0, 10, 21)]
+            assert cds[-1] == 0.0                    # 10 V: pin on the seat, injector closed
+            assert np.all(np.diff(cds) <= 1e-15)     # more voltage, less flow
+            assert m(7e5, e, 12.0)[0] == 0.0 and m(7e5, e, -1.0)[0] == m(7e5, e, 0.0)[0]

@@ -30,8 +30,10 @@ Discharge-coefficient models (``kind``):
 
 For ``unity``, ``constant`` and ``pressure`` the piezo voltage throttles the
 orifice linearly, Cd * (1 - u/uT) (brief; 10 V closes the 45 um gap); the
-``eu`` polynomial carries its own voltage dependence (p01 = -p00). Every Cd
-is clipped at 0 (a closed injector does not suck).
+``eu`` polynomial carries its own voltage dependence (p01 = -p00); it is
+used as fitted on 0-9 V (Fig. 3.3) and ramped linearly to 0 between 9 V and
+uT, because off-centre the printed polynomial does not vanish at 10 V. Every
+Cd is clipped at 0 (a closed injector does not suck).
 """
 from __future__ import annotations
 
@@ -157,19 +159,30 @@ class CdModel:
     u_closed: float = 10.0
     eu_pressure_scaling: bool = True
     eu_reference_pressure: float = 7e5
+    eu_fit_max_voltage: float = 9.0
 
     def __call__(self, p_nominal: float, e_pct: float, u: float):
         """(Cd, dCd/de_pct, dCd/du) for nominal supply pressure ``p_nominal``
         (Pa), local gap change ``e_pct`` = 100 (h_i - h0) / h0 at the orifice
-        and voltage ``u`` (V)."""
-        v = u / self.u_closed
+        and voltage ``u`` (V). Voltages are clipped to [0, uT] (piezo input
+        range; the derivative is zero outside)."""
+        uT = self.u_closed
+        uc = min(max(float(u), 0.0), uT)
         if self.kind == "eu":
-            cd, de, dv = cd_eu(e_pct, v)
-            cd, de, dv = float(cd), float(de), float(dv)
+            uf = min(self.eu_fit_max_voltage, uT)
+            if uc <= uf:
+                cd, de, dv = (float(x) for x in cd_eu(e_pct, uc / uT))
+                du = dv / uT
+            else:
+                # eq. 3.8 is fitted on 0-9 V and does not vanish at 10 V off-centre;
+                # between the last fitted voltage and uT ramp linearly to zero so that
+                # uT closes the injector (pin on the seat) for every eccentricity.
+                cf, def_, _ = (float(x) for x in cd_eu(e_pct, uf / uT))
+                w = (uT - uc) / (uT - uf)
+                cd, de, du = cf * w, def_ * w, -cf / (uT - uf)
             if self.eu_pressure_scaling:
-                s = cd_pressure(p_nominal) / cd_pressure(self.eu_reference_pressure)
-                cd, de, dv = cd * s, de * s, dv * s
-            du = dv / self.u_closed
+                sc = cd_pressure(p_nominal) / cd_pressure(self.eu_reference_pressure)
+                cd, de, du = cd * sc, de * sc, du * sc
         else:
             if self.kind == "unity":
                 base = 1.0
@@ -179,7 +192,9 @@ class CdModel:
                 base = cd_pressure(p_nominal)
             else:
                 raise ValueError(f"unknown Cd model {self.kind!r}")
-            cd, de, du = base * (1.0 - v), 0.0, -base / self.u_closed
+            cd, de, du = base * (1.0 - uc / uT), 0.0, -base / uT
+        if u < 0.0 or u > uT:
+            du = 0.0                     # clipped input: no sensitivity
         if cd <= 0.0:
             return 0.0, 0.0, 0.0
         return cd, de, du

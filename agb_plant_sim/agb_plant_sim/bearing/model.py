@@ -144,7 +144,8 @@ class GasBearing:
                                 c0=dis.float("constant", nonnegative=True),
                                 u_closed=dis.float("closed_voltage", positive=True),
                                 eu_pressure_scaling=dis.bool("eu_pressure_scaling"),
-                                eu_reference_pressure=dis.float("eu_reference_pressure", positive=True))
+                                eu_reference_pressure=dis.float("eu_reference_pressure", positive=True),
+                                eu_fit_max_voltage=dis.float("eu_fit_max_voltage", positive=True))
         self.eu_percent = dis.bool("eu_in_percent")
         self.cd_scale = dis.float("scale", nonnegative=True)
         act = p.section("actuation")

@@ -44,6 +44,8 @@ discharge:
   eu_in_percent: true      # eq. 3.8 e/h in PERCENT: the only reading reproducing thesis Fig. 3.3 (see injection.cd_eu)
   eu_pressure_scaling: true  # ASSUMPTION: eq. 3.8 is a 7 bar fit; at other supply pressures scale by Cd13(P)/Cd13(7 bar) (J1 eq. 13 trend)
   eu_reference_pressure: 7.0e5  # [Pa] pressure of the eq. 3.8 fit (thesis §3.1.1)
+  eu_fit_max_voltage: 9.0  # [V] highest voltage of the eq. 3.8 fit (Fig. 3.3: 0, 5, 9 V); linear ramp to Cd = 0 at closed_voltage above it,
+                           #   because off-centre the printed polynomial does not vanish at 10 V (e.g. 9.6e-6 at e/h = +50 %)
   # Normalisation: eq. 3.8 (~4.5e-5) goes with the CYLINDRICAL profile of thesis eq. 3.4-3.5, J1's Cd (~0.01) with the ANNULAR one;
   # the annulus (d_int/d0 = 0.85) passes I_ann/I_cyl = 0.4165 % of the cylinder flow, so 0.0097 (annular) = 4.0e-5 (cylindrical):
   # the factor ~220 between the two sets is the profile, with the same feeding length l0.
