@@ -4,7 +4,6 @@ back; the recorder leaves a complete bag when destroyed mid-run."""
 from __future__ import annotations
 
 import json
-import math
 import subprocess
 import sys
 

@@ -21,10 +21,6 @@ or a path) and ``overrides`` (list of ``KEY=VALUE`` strings applied on top).
 """
 from __future__ import annotations
 
-import signal
-
-import rclpy
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rcl_interfaces.msg import ParameterDescriptor, ParameterType
@@ -32,6 +28,7 @@ from rcl_interfaces.msg import ParameterDescriptor, ParameterType
 from agb_msgs.msg import ValveCommand, ValveState
 from agb_plant_sim.params import load
 from agb_plant_sim.piezo_valve import FourValves
+from agb_plant_sim.ros_common import run_node
 
 __all__ = ["ValveNode", "main"]
 
@@ -88,32 +85,9 @@ class ValveNode(Node):
         self.pub.publish(out)
 
 
-def main(args=None) -> None:
-    rclpy.init(args=args)
-    node = None
-    stop = {"flag": False}
-
-    def _sigterm(signum, frame):  # pragma: no cover - exercised from a shell
-        stop["flag"] = True
-
-    try:
-        signal.signal(signal.SIGTERM, _sigterm)
-    except ValueError:  # not in the main thread
-        pass
-    try:
-        node = ValveNode()
-        executor = SingleThreadedExecutor()
-        executor.add_node(node)
-        while rclpy.ok() and not stop["flag"]:
-            executor.spin_once(timeout_sec=0.1)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        if node is not None:
-            node.destroy_node()
-        if rclpy.ok():
-            rclpy.shutdown()
+def main(args=None) -> int:
+    return run_node(ValveNode, args)
 
 
 if __name__ == "__main__":  # pragma: no cover
-    main()
+    raise SystemExit(main())
