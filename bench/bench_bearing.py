@@ -71,9 +71,13 @@ def main():
             rows.append((nt, nz, dt, np.array([c.static.force[0], c.static.force[1], c.static.injected_total,
                                                c.K[0, 0], c.K[0, 1], c.D[0, 0], c.B[0, 0]])))
         ref = rows[-1][3]
-        print("  grid      ms     FX      FY     flow    Kxx     Kxy     Dxx     Bxx   (rel. error)")
+        print("  grid      ms     FX      FY     flow    Kxx     Kxy     Dxx     Bxx   (rel. error;"
+              " FY, Kxy relative to |F|, Kxx)")
+        norm = np.abs(ref).copy()
+        norm[1] = np.hypot(ref[0], ref[1])
+        norm[4] = abs(ref[3])
         for nt, nz, dt, v in rows:
-            err = np.abs(v / ref - 1)
+            err = np.abs(v - ref) / norm
             print(f"{nt:4d}x{nz:<3d} {dt * 1e3:7.1f} " + " ".join(f"{x:7.1e}" for x in err))
 
 

@@ -14,7 +14,8 @@ from agb_plant_sim.bearing import GasBearing, rpm_to_rad
 from agb_plant_sim.bearing.injection import cd_eu, profile_integral
 
 ONE = ["injection.injectors.top.open=false", "injection.injectors.left.open=false",
-       "injection.injectors.right.open=false", "injection.profile=annular"]
+       "injection.injectors.right.open=false", "injection.profile=annular",
+       "grid.cluster_amp=8"]   # finest cell 0.18 mm: resolves the 0.15 mm annulus (forces/flows converged to < 0.3 %)
 ECC = (0.2, 0.4, 0.6)
 # J1 Table 3 (MRE, annular, N) and Table 4 (MRE, annular; printed "10^5 m^3/s",
 # but the values are MASS flows in 1e-5 kg/s: our mass flow matches them within
@@ -42,15 +43,16 @@ def table_runs():
 
 
 def test_j1_table3_forces(table_runs):
-    # Uncorrected MRE (Cd = 1, l0 = 9.5 mm: the annular hole is then ~100x more
+    # Uncorrected MRE (Cd = 1, l0 = 9 mm: the annular hole is then ~100x more
     # conductive than the film, so the result hardly depends on l0).
-    # At 10 krpm 8 of 9 entries agree within 1.8 % (tolerance 5 %, the brief's).
-    # The exception, 3 bar / 60 %, comes out +12.6 %: there the self-acting
+    # At 10 krpm 8 of 9 entries agree within -2.0 .. +0.1 % (tolerance 5 %, the
+    # brief's). The exception, 3 bar / 60 %, comes out +10.9 %: there the self-acting
     # (hydrodynamic) part of the film force is largest relative to the injection
     # part (Lambda = 0.73 at 10 krpm, 10 um minimum film), and the thesis column
     # does not show it: its 3-bar ratio F(60 %)/F(20 %) = 0.74 equals our
-    # zero/low-speed ratio (0.74), while at 10 krpm we get 0.82. At 2 krpm (the
-    # speed of J1's CFD Cd study, Fig. 16) all nine entries agree within 2 %.
+    # 2-krpm ratio (0.74), while at 10 krpm we get 0.84. At 2 krpm (the
+    # speed of J1's CFD Cd study, Fig. 16) all nine entries agree within 1.3 %
+    # (tolerance 2 %: grid error < 0.3 % plus the thesis' own rounding/grid).
     for pb in (3, 5, 7):
         for i in range(3):
             f10 = -table_runs[pb, i, 10000].force[0]
@@ -64,7 +66,7 @@ def test_j1_table3_forces(table_runs):
 
 
 def test_j1_table4_mass_flows(table_runs):
-    # Required 10 %; achieved within 2.6 % (10 krpm).
+    # Required 10 %; achieved -5.1 .. +1.2 % (10 krpm).
     for pb in (3, 5, 7):
         for i in range(3):
             m = table_runs[pb, i, 10000].injected_total * 1e5
@@ -74,17 +76,19 @@ def test_j1_table4_mass_flows(table_runs):
 def test_feeding_length_calibration_reproduces_cfd_flows():
     # l0 calibration (bearing.yaml): with the Cd(Pinj) of J1 eq. 13 the MRE must
     # give the CFD flows (J1 Table 5: "almost under 5 %", up to 4.2 %). With
-    # l0 = 9.5 mm we reach -5.5 .. +4.1 %; tolerance 7 % (the eq. 13 printed
-    # coefficients give Cd(7 bar) = 0.0084, not the 0.007 of the text).
+    # l0 = 9 mm we reach -4.2 .. +5.0 % (rms 3 %); tolerance 6 %: J1's own 4.2 %
+    # plus the slack of eq. 13, whose printed coefficients give Cd(7 bar) =
+    # 0.0084 instead of the 0.007 of the text.
     for pb in (3, 5, 7):
         gb = j1(pb, "pressure")
         for i, e in enumerate(ECC):
             m = gb.static(e * gb.h0, 0.0, rpm_to_rad(10000), voltages=0.0).injected_total * 1e5
-            assert abs(m / CFD[pb][i] - 1) < 0.07, (pb, i, m)
+            assert abs(m / CFD[pb][i] - 1) < 0.06, (pb, i, m)
 
 
 def test_supply_pressure_is_absolute_not_gauge():
-    # Reading the papers' pressures as gauge overshoots Table 3 by 18-70 %.
+    # Reading the papers' pressures as gauge overshoots Table 3 by 18-69 %
+    # (absolute: -2 .. +0.1 %, see above).
     for pb in (3, 7):
         gb = j1(pb, "unity", "injection.supply_pressure_reference=gauge")
         f = -gb.static(0.4 * gb.h0, 0.0, rpm_to_rad(10000), voltages=0.0).force[0]
@@ -122,7 +126,7 @@ def production():
 def test_bstar_7bar_0rpm_5V(production):
     # J3 (7 bar, 0 rpm, u = 5 V): Bxx ~ 17, Byy ~ 13, Bxy ~ 1.5, Byx ~ 0.39 N/V,
     # nearly independent of speed over 2-5 krpm. The model is symmetric, so at
-    # 0 rpm its direct terms are nearly equal (22.2 / 22.6 N/V) and cross terms
+    # 0 rpm its direct terms are nearly equal (22.3 / 23.2 N/V) and cross terms
     # vanish; with speed they appear at ~5 % of the direct terms. Tolerance:
     # "of the order of" -> direct terms within a factor 2 of J3, cross terms
     # below a tenth of the direct ones, speed dependence < 10 % over 0-5 krpm.

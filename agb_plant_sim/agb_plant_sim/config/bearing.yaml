@@ -19,10 +19,12 @@ injection:
   profile: cylindrical     # cylindrical (thesis eqs. 3.4-3.5, used with Cd(e,u) in ch. 3) | annular (J1 eq. 6/14)
   orifice_diameter: 2.0e-3 # d0 [m]: thesis §2.2.3 / J1 (2 mm orifices)
   pin_diameter: 1.7e-3     # d_int [m]: J1 eq. 6, diameter of the final section of the plastic pin (annular profile only)
-  feeding_length: 9.5e-3   # l0 [m]: NOT GIVEN in the thesis (J1 eq. 5). Calibrated: with the annular profile and Cd(Pinj) of J1 eq. 13
-                           #   this solver reproduces the CFD mass flows of J1 Table 4 within -6..+5 % (J1 Table 5 claims "almost under 5 %");
-                           #   the least-max-error value is 9.5-10 mm. Cross-check: with Cd = 1 the annular hole then costs 0.3-0.6 % of force
-                           #   against the cylinder (J1 Table 1 vs Table 3: 0.5-1.5 %). Plausible bore length through sleeve + housing.
+  feeding_length: 9.0e-3   # l0 [m]: NOT GIVEN in the thesis (J1 eq. 5). Calibrated: with the annular profile and Cd(Pinj) of J1 eq. 13 this
+                           #   solver (orifice-resolving grid, cluster_amp 8) reproduces the CFD mass flows of J1 Table 4 within -4.2..+5.0 %
+                           #   (rms 3.0 %; J1 Table 5 itself: up to 4.2 %); 8.5 / 9.5 / 10 mm give max 6.9 / 6.1 / 8.8 %.
+                           #   Cross-check: with Cd = 1 the annular hole then costs 0.35-1.2 % of force against the cylinder, 0.8 of the
+                           #   0.55-1.55 % between J1 Tables 1 and 3, with the same trends in eccentricity and pressure. Plausible bore
+                           #   length through sleeve + housing. Only the product Cd / l0 matters.
   axial_position: 0.5      # z_i / L: mid-length (thesis Fig. 2.5, J1 Fig. 7)
   supply_pressure: 7.0e5   # Pinj [Pa]: default 7 bar (J3 B* measurements; 8 bar max rig supply)
   supply_pressure_reference: absolute  # absolute | gauge. ABSOLUTE: with it the uncorrected MRE reproduces J1 Table 3 forces within 1 %
@@ -64,10 +66,12 @@ load:
                            #   Callers (rotor/plant) pass their own value to GasBearing.equilibrium(load_x=...); this is only the CLI/table default.
 
 grid:
-  n_theta: 96              # cells around (periodic); grid study in tests/bench: forces converge to < 1 % at 96 x 24 (half length)
+  n_theta: 96              # cells around (periodic); grid study in tests/bench (second-order convergence)
   n_z: 24                  # cells over the modelled axial extent (half length when half: true)
   half: true               # exploit mid-plane symmetry (all orifices at mid-length, no journal tilt): solve z in [0, L/2]
-  cluster_amp: 3.0         # extra cell density at the orifices (coarse/fine cell size ratio ~ 1 + amp)
+  cluster_amp: 6.0         # extra cell density at the orifices (coarse/fine cell size ratio ~ 1 + amp); 6 on 96 x 24: finest cell
+                           #   0.24 x 0.2 mm, errors vs a 384 x 96 grid < 0.6 % in force, flow, K, D, B* (bench --grid-study); the
+                           #   uncorrected annular MRE (Cd = 1, 0.15 mm annulus) wants 8 (J1 tests) for its forces/flows to < 0.3 %
   cluster_width: 2.0       # half-width of the refined band, in orifice radii
   subsamples: 16           # sub-cell samples per direction for the hole profile integrals (then rescaled to the exact integral)
 
