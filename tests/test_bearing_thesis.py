@@ -177,3 +177,32 @@ def test_cd_models_close_at_ut_and_fall_with_voltage():
             assert cds[-1] == 0.0                    # 10 V: pin on the seat, injector closed
             assert np.all(np.diff(cds) <= 1e-15)     # more voltage, less flow
             assert m(7e5, e, 12.0)[0] == 0.0 and m(7e5, e, -1.0)[0] == m(7e5, e, 0.0)[0]
+
+
+def _eq_coeffs(overrides, volts, rpm=3000):
+    gb = GasBearing(overrides=["grid.n_theta=64", "grid.n_z=16", *overrides])
+    om = rpm_to_rad(rpm)
+    q = gb.equilibrium(None, 0.0, om, voltages=volts)
+    return gb.coefficients(q.eX, q.eY, om, voltages=volts)
+
+
+def test_one_bottom_injector_damps_about_ten_times_more_than_four():
+    # Thesis §4.2 / J2: "By using one single injector positioned at the bearing
+    # bottom, the damping ratio associated with the first mode shape can be
+    # increased ten-fold when compared to 4 injectors equally pressurized"
+    # (7 bar, 5 V). At the film level (3 krpm, synchronous) the model gives
+    # Dxx 5070 vs 512 N s/m (x9.9) while Kxx halves; require a factor > 5.
+    four = _eq_coeffs([], 5.0)
+    one = _eq_coeffs(["injection.injectors.top.open=false", "injection.injectors.left.open=false",
+                      "injection.injectors.right.open=false"], 5.0)
+    assert one.D[0, 0] > 5 * four.D[0, 0] and one.D[1, 1] > 5 * four.D[1, 1]
+
+
+@pytest.mark.xfail(strict=False, reason="with the J1-calibrated Cd/l0 the film damping FALLS from 0 to 5 V "
+                   "(1127 -> 512 N s/m): the growing lag of the hydrostatic stiffness outweighs the squeeze "
+                   "film; the thesis trend appears for discharge.scale <= 0.3 (see bearing.yaml)")
+def test_thesis_damping_rises_with_voltage_four_injectors():
+    # Thesis §4.2 case B: "the higher the piezoactuator input voltage, the higher
+    # the damping ratio" (7 bar, four injectors). Film-level proxy: Dxx, Dyy.
+    d0, d5 = _eq_coeffs([], 0.0).D, _eq_coeffs([], 5.0).D
+    assert d5[0, 0] > d0[0, 0] and d5[1, 1] > d0[1, 1]

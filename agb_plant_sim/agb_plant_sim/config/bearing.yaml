@@ -39,11 +39,15 @@ injection:
 
 discharge:
   model: eu                # eu (thesis eq. 3.8) | constant | pressure (J1 eq. 13) | unity (uncorrected MRE, J1 Tables 1-4)
-  scale: 1.0               # multiplier on every Cd (sensitivity studies; 1 = calibrated model). E.g. 0.5 brings B* at 7 bar/0 rpm/5 V to
-                           #   16.3/16.4 N/V (J3: 17/13) and K to 12 MN/m; not the default because l0 and Cd are calibrated on J1's CFD flows.
+  scale: 1.0               # multiplier on every Cd (sensitivity studies; 1 = calibrated model: J1 CFD flows via l0, eq. 3.8 as printed).
+                           #   7 bar, 5 V, 3 krpm, 35.2 N: scale 1 -> K 15.7/16.0 MN/m, D 512/399 N s/m, B* 22/23 N/V, D falls with voltage;
+                           #   0.3 -> K 9.4/7.9, D 788/1198 (rises with voltage, the thesis §4.2 trend), B* 12.0/11.1 (J3: 17/13);
+                           #   0.1 -> K 7.6/2.8, D 1225/2803, B* 6.6/3.2. Not the default: the J1 numbers fix Cd/l0 to scale 0.65-0.9.
   constant: 0.0097         # J1: constant Cd that fitted the static experiments best (annular profile)
   closed_voltage: 10.0     # uT [V]: 10 V closes the 45 um pin gap (thesis §2.2.4, PI P-841.3B 45 um at 10 V); Cd ~ (1 - u/uT)
-  eu_in_percent: true      # eq. 3.8 e/h in PERCENT: the only reading reproducing thesis Fig. 3.3 (see injection.cd_eu)
+  eu_in_percent: true      # eq. 3.8 e/h in PERCENT: the only reading reproducing thesis Fig. 3.3 (see injection.cd_eu). e is taken per
+                           #   injector as the local gap change h_i - h0 (the thesis' eX at the bottom injector in its h = h0 + eX cos
+                           #   convention): Cd grows as the journal approaches the hole (less inertia loss, thesis §3.1.1).
   eu_pressure_scaling: true  # ASSUMPTION: eq. 3.8 is a 7 bar fit; at other supply pressures scale by Cd13(P)/Cd13(7 bar) (J1 eq. 13 trend)
   eu_reference_pressure: 7.0e5  # [Pa] pressure of the eq. 3.8 fit (thesis §3.1.1)
   eu_fit_max_voltage: 9.0  # [V] highest voltage of the eq. 3.8 fit (Fig. 3.3: 0, 5, 9 V); linear ramp to Cd = 0 at closed_voltage above it,
