@@ -29,7 +29,7 @@ injection:
   supply_pressure: 7.0e5   # Pinj [Pa]: default 7 bar (J3 B* measurements; 8 bar max rig supply)
   supply_pressure_reference: absolute  # absolute | gauge. ABSOLUTE: with it the uncorrected MRE reproduces J1 Table 3 forces within
                            #   -2.0..+0.1 % (8 of 9 at 10 krpm; all 9 within 1.3 % at 2 krpm) and Table 4 flows within -5.1..+1.2 %;
-                           #   reading the papers' pressures as gauge overshoots by +18..+69 % (forces) and +33..+92 % (flows).
+                           #   reading the papers' pressures as gauge overshoots by +18..+69 % (forces) and +28..+85 % (flows).
   # Injectors in the order bottom, top, left, right. angle_deg from +X (down) toward +Y.
   # supply_pressure: null = use injection.supply_pressure; open: false removes the orifice.
   injectors:
