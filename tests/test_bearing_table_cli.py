@@ -59,5 +59,12 @@ def test_cli_bearing_commands(tmp_path, monkeypatch, capsys):
     assert main(["bearing", "table", "--speeds", "0,5000", "--json", "--no-png", "--out", out,
                  "--set", "grid.n_theta=48", "--set", "grid.n_z=12"]) == 0
     assert len(json.loads(capsys.readouterr().out)["speeds_rpm"]) == 2
+    assert main(["bearing", "cd", "--json", "--out", out]) == 0
+    doc = json.loads(capsys.readouterr().out)
+    assert doc["figures"][0].endswith("bearing_cd.png") and len(doc["cd"]) == 3
+    assert main(["bearing", "equilibrium", "--pressures", "4e5,8e5", "--speeds", "0,3000", "--json", "--out", out,
+                 "--set", "grid.n_theta=48", "--set", "grid.n_z=12"]) == 0
+    pts = json.loads(capsys.readouterr().out)["points"]
+    assert len(pts) == 4 and pts[2]["eX"] < pts[0]["eX"]     # 8 bar sits higher (smaller eX) than 4 bar
     assert main(["bearing", "static", "--ex", "30e-6", "--no-png"]) == 2          # beyond the clearance
     assert main(["bearing", "static", "--set", "bearing.nope=1"]) == 2            # unknown parameter

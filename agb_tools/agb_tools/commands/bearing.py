@@ -1,4 +1,4 @@
-"""``agb bearing static | coefficients | table``: the active gas bearing model.
+"""``agb bearing static | coefficients | table | equilibrium | cd``: the active gas bearing model.
 
 Examples
     agb bearing static --ex 5e-6 --rpm 10000 --voltages 0,0,0,0
@@ -6,6 +6,8 @@ Examples
     agb bearing coefficients --rpm 8000 --whirl-ratio 1 --json
     agb bearing table --set injection.supply_pressure=4e5 --pressures 4e5,7e5
     agb bearing static --set injection.enabled=false --ex 10e-6 --rpm 12000   # self-acting
+    agb bearing equilibrium --pressures 4e5,6e5,8e5 --speeds 200,2000,4000     # Fig. 4.1-like
+    agb bearing cd                                                             # Fig. 3.3-like
 """
 from __future__ import annotations
 
@@ -61,6 +63,18 @@ def register(sub, common):
     t.add_argument("--refresh", action="store_true", help="recompute even if cached")
     t.add_argument("--no-png", action="store_true")
     t.set_defaults(func=cmd_table)
+    q = ss.add_parser("equilibrium", parents=[common],
+                      help="journal equilibrium over supply pressure x speed (thesis Fig. 4.1 / J1 Figs. 17-18)")
+    q.add_argument("--pressures", default="4e5,6e5,8e5", help="supply pressures [Pa], comma-separated")
+    q.add_argument("--speeds", default="200,1000,2000,3000,4000", help="speeds [rpm], comma-separated")
+    q.add_argument("--voltages", default=None, help="piezo voltage(s) [V] (default: bias)")
+    q.add_argument("--load", default=None, help="load X[,Y] in N (default load.weight_share along +X)")
+    q.add_argument("--no-png", action="store_true")
+    q.set_defaults(func=cmd_equilibrium)
+    d = ss.add_parser("cd", parents=[common], help="discharge coefficient Cd(e, u) of thesis eq. 3.8 (Fig. 3.3)")
+    d.add_argument("--voltages", default="0,5,9", help="voltages [V] to plot (Fig. 3.3: 0, 5, 9)")
+    d.add_argument("--no-png", action="store_true")
+    d.set_defaults(func=cmd_cd)
 
 
 def _bearing(args):
@@ -217,3 +231,84 @@ def cmd_table(args) -> Result:
         plt.close(fig)
         figs.append(str(out))
     return Result(tab.to_dict(), "\n".join(lines), figs)
+
+
+def cmd_equilibrium(args) -> Result:
+    from agb_plant_sim.bearing import rpm_to_rad
+    from agb_plant_sim.bearing.equilibrium import EquilibriumError
+    params = load("bearing", args.overrides)
+    from agb_plant_sim.bearing import GasBearing
+    pressures = _floats(args.pressures, name="--pressures")
+    speeds = _floats(args.speeds, name="--speeds")
+    volts = _volts(args)
+    volts = None if volts is None else (volts[0] if len(volts) == 1 else volts)
+    rows, up = [], {}
+    lines = ["  p [bar]    rpm   eX [um]  eY [um]  vertical (up) [um]   |e|/h0"]
+    for p in pressures:
+        gb = GasBearing(params.with_overrides({"injection.supply_pressure": p}))
+        ld = _load(args, gb)
+        e0, up[p] = (0.0, 0.0), []
+        for rpm in speeds:
+            try:
+                q = gb.equilibrium(ld[0], ld[1], rpm_to_rad(rpm), voltages=volts, e0=e0)
+            except EquilibriumError as exc:
+                raise UserError(f"{p / 1e5:g} bar, {rpm:g} rpm: {exc}") from None
+            e0 = (q.eX, q.eY)
+            rows.append(dict(supply_pressure=p, rpm=rpm, eX=q.eX, eY=q.eY, eccentricity_ratio=q.eccentricity_ratio))
+            up[p].append(-q.eX)
+            lines.append(f"{p / 1e5:8.2f} {rpm:7.0f} {q.eX * 1e6:8.3f} {q.eY * 1e6:8.3f} {-q.eX * 1e6:12.3f}"
+                         f"        {q.eccentricity_ratio:6.3f}")
+    figs = []
+    if not args.no_png:
+        import matplotlib
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+        fig, ax = plt.subplots(figsize=(6, 4))
+        for p, v in up.items():
+            ax.plot(speeds, np.array(v) * 1e6, "o-", label=f"{p / 1e5:g} bar")
+        ax.set_xlabel("speed [rpm]")
+        ax.set_ylabel("vertical equilibrium position (up) [um]")
+        ax.set_title("journal equilibrium (cf. thesis Fig. 4.1, J1 Fig. 18)", fontsize=9)
+        ax.grid(alpha=0.3)
+        ax.legend()
+        fig.tight_layout()
+        out = Path(args.out) / "bearing_equilibrium.png"
+        out.parent.mkdir(parents=True, exist_ok=True)
+        fig.savefig(out, dpi=120)
+        plt.close(fig)
+        figs.append(str(out))
+    return Result({"points": rows}, "\n".join(lines), figs)
+
+
+def cmd_cd(args) -> Result:
+    from agb_plant_sim.bearing.injection import CdModel
+    params = load("bearing", args.overrides)
+    dis = params.section("discharge")
+    m = CdModel(kind="eu", u_closed=dis.float("closed_voltage", positive=True), eu_pressure_scaling=False,
+                eu_fit_max_voltage=dis.float("eu_fit_max_voltage", positive=True))
+    e = np.linspace(-50.0, 50.0, 41)
+    volts = _floats(args.voltages, name="--voltages")
+    curves = {v: [m(7e5, x, v)[0] for x in e] for v in volts}
+    lines = ["e/h [%]  " + "  ".join(f"Cd({v:g} V)" for v in volts)]
+    for i in range(0, len(e), 5):
+        lines.append(f"{e[i]:6.1f}   " + "  ".join(f"{curves[v][i]:.3e}" for v in volts))
+    figs = []
+    if not args.no_png:
+        import matplotlib
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+        fig, ax = plt.subplots(figsize=(5, 3.6))
+        for v, c in curves.items():
+            ax.plot(e / 100, np.array(c) * 1e5, label=f"{v:g} V")
+        ax.set_xlabel("e/h (local gap change at the injector)")
+        ax.set_ylabel("Cd  [x 1e-5]")
+        ax.set_title("thesis eq. 3.8, e/h in percent (cf. Fig. 3.3)", fontsize=9)
+        ax.grid(alpha=0.3)
+        ax.legend()
+        fig.tight_layout()
+        out = Path(args.out) / "bearing_cd.png"
+        out.parent.mkdir(parents=True, exist_ok=True)
+        fig.savefig(out, dpi=120)
+        plt.close(fig)
+        figs.append(str(out))
+    return Result({"e_over_h": e / 100, "cd": {str(v): c for v, c in curves.items()}}, "\n".join(lines), figs)
