@@ -104,3 +104,14 @@ def test_grid_convergence():
     d2 = np.abs(vals[2] - vals[1]) / np.abs(vals[2])
     assert np.all(d2 < 5e-3), d2
     assert np.max(d2) < np.max(d1)
+
+
+def test_zero_whirl_damping_is_the_limit_of_the_complex_solve(gb):
+    # Two code paths: omega = 0 uses the first-order expansion in i omega on the
+    # real factorisation, omega > 0 the complex system. They must meet as omega -> 0
+    # (difference O(omega^2 sigma^2) ~ 1e-9 at 0.01 rad/s).
+    e0, om = (4e-6, 2e-6), rpm_to_rad(6000)
+    c0 = gb.coefficients(*e0, om, whirl=0.0)
+    c1 = gb.coefficients(*e0, om, whirl=1e-2)
+    np.testing.assert_allclose(c1.K, c0.K, rtol=1e-6, atol=1e-6 * np.abs(c0.K).max())
+    np.testing.assert_allclose(c1.D, c0.D, rtol=1e-4, atol=1e-4 * np.abs(c0.D).max())
