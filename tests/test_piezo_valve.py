@@ -146,14 +146,15 @@ def test_pairing_signs_and_order(prm):
     assert np.allclose(s0.command, prm.bias)
     for _ in range(100):
         s = v.step(2.0, -1.0)
-    # bottom, top, left, right = bias - ux, bias + ux, bias - uy, bias + uy
+    # bottom, top, left, right = bias + ux, bias - ux, bias + uy, bias - uy
     # exact sums of small binary fractions: allclose's default 1e-8 is ample
-    assert np.allclose(s.command, [3.0, 7.0, 6.0, 4.0])
+    assert np.allclose(s.command, [7.0, 3.0, 4.0, 6.0])
     assert not s.saturated.any()
-    # positive ux opens the bottom injector (smaller extension, larger gap)
-    assert s.gap[0] > s0.gap[0] and s.gap[1] < s0.gap[1]
-    # negative uy closes the left and opens the right
-    assert s.gap[2] < s0.gap[2] and s.gap[3] > s0.gap[3]
+    # positive ux closes the bottom injector (larger extension, smaller gap)
+    # and opens the top one: the film then pushes the journal toward +X
+    assert s.gap[0] < s0.gap[0] and s.gap[1] > s0.gap[1]
+    # negative uy opens the left and closes the right
+    assert s.gap[2] > s0.gap[2] and s.gap[3] < s0.gap[3]
     # gap + extension = 45 um; u_eff = 10 V * extension/travel, follows the
     # command within the closed-loop residual (2 % of 10 V)
     # (1e-15 m: one rounding of a 45e-6 subtraction; u_eff is the same formula)
@@ -166,10 +167,10 @@ def test_saturation_flags_and_full_closing(prm):
     v = FourValves(prm)
     for _ in range(100):
         s = v.step(7.0, -5.0)
-    assert np.allclose(s.command, [0.0, 10.0, 10.0, 0.0])
-    assert s.saturated.tolist() == [True, True, False, False]  # -2, 12 clamped; 10, 0 are in range
+    assert np.allclose(s.command, [10.0, 0.0, 0.0, 10.0])
+    assert s.saturated.tolist() == [True, True, False, False]  # 12, -2 clamped; 0, 10 are in range
     # commanded 10 V closes the gap (1 nm), 0 V leaves it open
-    assert s.gap[1] == pytest.approx(0.0, abs=1e-9) and s.gap[0] == pytest.approx(prm.gap0, abs=1e-9)
+    assert s.gap[0] == pytest.approx(0.0, abs=1e-9) and s.gap[1] == pytest.approx(prm.gap0, abs=1e-9)
 
 
 def test_bad_inputs_rejected_and_held(prm):

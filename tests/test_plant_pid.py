@@ -83,12 +83,12 @@ def test_pid_integral_and_anti_windup():
 
 
 def test_pid_derivative_adds_the_expected_damping():
-    """With the sign convention of controller.yaml, Kd < 0 and B* < 0 give a
-    damping force: closed-loop ζ of the 2-DOF equals ζ0 + (-B Kd)/(2 m ωn)."""
-    p = load("plant", ["equivalent_2dof.b_star=[[-17.0, 0.0], [0.0, -13.0]]"])
+    """With the sign convention of controller.yaml, Kd > 0 (J4) and B* > 0
+    (J3) give a damping force: closed-loop ζ of the 2-DOF is ζ0 + B Kd/(2 m ωn)."""
+    p = load("plant", ["equivalent_2dof.b_star=[[17.0, 0.0], [0.0, 13.0]]"])
     A, B, E, C = equivalent_2dof(p)
     m = p.float("equivalent_2dof.mass")
-    kd = np.array([-10.0, -20.0])
+    kd = np.array([10.0, 20.0])
     # continuous closed loop with u = Kd·(-ẏ): A + B·diag(-kd)·[0 I]
     Acl = A + B @ np.hstack([np.zeros((2, 2)), np.diag(-kd)])
     lam = np.linalg.eigvals(Acl)

@@ -55,9 +55,9 @@ def test_every_command_answered(rig):
     assert [s.step for s in got] == list(range(n))
     s = got[-1]
     assert _finite(s) and s.rejected_commands == 0
-    # bottom, top, left, right = 5 - ux, 5 + ux, 5 - uy, 5 + uy (exact: no clamping)
+    # bottom, top, left, right = 5 + ux, 5 - ux, 5 + uy, 5 - uy (exact: no clamping)
     ux = 0.5 * math.sin((n - 1) / 5)
-    assert np.allclose(s.command, [5 - ux, 5 + ux, 5.3, 4.7], atol=1e-12)
+    assert np.allclose(s.command, [5 + ux, 5 - ux, 4.7, 5.3], atol=1e-12)
     assert np.allclose(np.asarray(s.gap) + np.asarray(s.position), 45e-6, atol=1e-15)
     assert not any(s.saturated)
 

@@ -65,9 +65,12 @@ settles at KP/(1+KP) = 95 % of the reference.
 Differential pairing (order everywhere: bottom, top, left, right)
 -----------------------------------------------------------------
 A piezo extension *closes* its gap, so "opening" an injector means a *lower*
-voltage on its stack. ``agb_msgs/ValveCommand``: for ux > 0 the bottom opens
-while the top closes, for uy > 0 the left opens while the right closes:
-    command = clip([bias − ux, bias + ux, bias − uy, bias + uy], 0, 10) V.
+voltage on its stack. ``agb_msgs/ValveCommand`` (the thesis' convention, J3/J4):
+ux is added to the bottom stack and subtracted from the top one, so for ux > 0
+the bottom closes while the top opens and the film pushes the journal toward +X
+(down; B*xx > 0 as J3 prints it); likewise uy > 0 closes the left (+Y side)
+injector, opens the right one and pushes toward +Y:
+    command = clip([bias + ux, bias − ux, bias + uy, bias − uy], 0, 10) V.
 The bearing model's Cd(u) sees an effective voltage per injector
     u_eff = 10 V × extension / travel  (0 V fully open … 10 V closed),
 i.e. the voltage that would produce the actual extension on a hysteresis-free
@@ -367,7 +370,7 @@ class FourValves:
         """Per-stack voltage commands (clamped) and saturation flags."""
         b = self.prm.bias
         with np.errstate(over="ignore", invalid="ignore"):
-            raw = np.array([b - ux, b + ux, b - uy, b + uy], dtype=float)
+            raw = np.array([b + ux, b - ux, b + uy, b - uy], dtype=float)
         sat = (raw < 0.0) | (raw > self.prm.u_max)
         return np.clip(raw, 0.0, self.prm.u_max), sat
 

@@ -21,11 +21,10 @@ equivalent_2dof:
   frequency_y: 130.0    # [Hz] horizontal mode: chosen inside 7,000-8,000 rpm (117-133 Hz), where J4 puts the first two critical speeds
   damping_ratio_x: 0.02 # [-] thesis Fig. 4.2: open-loop damping ratios 0.01-0.07 at 7 bar
   damping_ratio_y: 0.02 # [-] same source
-  # Actuator sensitivity dF/du [N/V], J3 (7 bar, 0 rpm, u0 = 5 V): |Bxx| 17, |Bxy| 1.5,
-  # |Byx| 0.39, |Byy| 13. Sign: ux > 0 opens the bottom injector (+X side) and closes
-  # the top one, so the film pushes the journal toward -X: direct terms negative.
-  # The cross-term signs are not given in J3; taken negative (assumed).
-  b_star: [[-17.0, -1.5], [-0.39, -13.0]]
+  # Actuator sensitivity dF/du [N/V], J3 (7 bar, 0 rpm, u0 = 5 V): Bxx 17, Bxy 1.5,
+  # Byx 0.39, Byy 13, as printed. Sign: ux > 0 closes the bottom injector (+X side)
+  # and opens the top one, so the film pushes the journal toward +X (ValveCommand.msg).
+  b_star: [[17.0, 1.5], [0.39, 13.0]]
 
 unbalance:
   me: 3.0e-6            # [kg m] assumed: 2 um mass eccentricity of the 1.5 kg disc (ISO 1940 G2.5 at 12 krpm allows ~2 um)

@@ -37,7 +37,7 @@ pd:
 
 pairing:
   bias: 5.0               # [V] operating voltage u0 = 5 V (thesis, J3/J4 design point; agb_msgs/ValveCommand comment)
-  order: [bottom, top, left, right]   # [-] fixed by agb_msgs/ValveState; bottom = bias - ux, top = bias + ux, left = bias - uy, right = bias + uy (lower voltage = less extension = more open)
+  order: [bottom, top, left, right]   # [-] fixed by agb_msgs/ValveState; bottom = bias + ux, top = bias - ux, left = bias + uy, right = bias - uy (lower voltage = less extension = more open; ux > 0 pushes the journal toward +X, the J3/J4 sign, agb_msgs/ValveCommand)
 
 node:
   steps_per_command: 1    # [-] local-loop samples per ValveCommand: 1 x 0.2 ms, the controller publishes at the same 5 kHz rate
