@@ -31,7 +31,7 @@ def test_zoh_step_is_exact_for_free_vibration():
 @pytest.mark.parametrize("rpm", [3000.0, 7000.0, 10000.0])
 def test_unbalance_steady_state_matches_closed_form(rpm):
     """|X| = me Ω² / |k - mΩ² + i c Ω| once the transient has decayed."""
-    p = load("plant")
+    p = load("plant", ["model=equivalent_2dof"])
     sim = PlantSimulation(p)
     w = rpm * 2 * math.pi / 60
     sim.omega = sim.omega_target = w
@@ -47,7 +47,7 @@ def test_unbalance_steady_state_matches_closed_form(rpm):
 
 
 def test_speed_ramp_and_bad_speed_command():
-    sim = PlantSimulation(load("plant"))
+    sim = PlantSimulation(load("plant", ["model=equivalent_2dof"]))
     sim.set_speed(1000.0, 100.0)
     for _ in range(5000):                       # 1 s at 100 rad/s²
         sim.step([0.0, 0.0])

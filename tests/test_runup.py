@@ -22,7 +22,7 @@ def runups(tmp_path_factory):
     out = tmp_path_factory.mktemp("runup")
     res = {}
     for mode in ("off", "pid"):
-        res[mode] = run_runup(RunupConfig(mode=mode, start_rpm=6000, end_rpm=9000, rate_rpm_s=3000,
+        res[mode] = run_runup(RunupConfig(mode=mode, start_rpm=6000, end_rpm=11000, rate_rpm_s=5000,
                                           dwell=0.05, hold=0.02, bag=out / mode,
                                           namespace=f"/ru_{mode}"))
     return res
@@ -45,8 +45,10 @@ def test_bag_is_complete_and_consistent(runups):
 
 
 def test_pid_reduces_the_synchronous_response_at_the_critical_speed(runups):
-    """Crossing the X critical speed (120 Hz = 7200 rpm of the 2-DOF model):
-    the PID's added damping cuts the 1X peak; the thesis reports > 50 %."""
+    """Crossing the first critical speeds of the FE rotor on the MRE bearing
+    (6,000-11,000 rpm): the PID's added film damping cuts the 1X peak at the
+    disc by more than half (thesis: damping ratios grow more than six times,
+    the unbalance amplitude falls by more than 50 %)."""
     peaks = {}
     for mode, r in runups.items():
         s = synchronous_amplitude(runup_arrays(r.bag, f"/ru_{mode}"))

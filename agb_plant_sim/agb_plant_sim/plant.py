@@ -1,11 +1,18 @@
 """Discrete-time plant stepped at the controller sample time.
 
+Two models, chosen by ``model`` in ``config/plant.yaml``:
+
+* ``fe_linear`` (:mod:`agb_plant_sim.fe_plant`): the finite-element rotor on
+  the MRE gas bearing, linearised about equilibrium and scheduled on speed,
+  with the piezo valves in the loop;
+* ``equivalent_2dof``: a 2-DOF disc model with a static B*, the foundation's
+  plumbing stand-in (fast, no bearing table needed).
+
 ``DiscretePlant`` advances ż = A z + B u + E f (u valve voltages [V], f
 external force on the disc [N]) exactly over one step with the zero-order
-hold (matrix exponential, computed once), outputs y = C z (disc X, Y [m]).
-``equivalent_2dof`` builds the foundation's stand-in model from
-``config/plant.yaml``; the rotor speed, encoder angle and unbalance force
-are handled by :class:`PlantSimulation`.
+hold (matrix exponential, computed once). The rotor speed, encoder angle
+and unbalance force are handled by :class:`PlantSimulation`, the same for
+both models.
 """
 from __future__ import annotations
 
@@ -16,7 +23,7 @@ from scipy.linalg import expm
 
 from agb_plant_sim.params import Params, load
 
-__all__ = ["DiscretePlant", "PlantSimulation", "equivalent_2dof", "build_plant"]
+__all__ = ["DiscretePlant", "TwoDofPlant", "PlantSimulation", "equivalent_2dof", "build_plant"]
 
 
 class DiscretePlant:
@@ -67,12 +74,34 @@ def _matrix(s: Params, key: str) -> np.ndarray:
     return mat
 
 
-def build_plant(p: Params) -> DiscretePlant:
-    model = p.str("model", choices=("equivalent_2dof",))
+class TwoDofPlant:
+    """The equivalent 2-DOF model behind the common plant interface."""
+
+    def __init__(self, p: Params, dt: float):
+        self.lti = DiscretePlant(*equivalent_2dof(p), dt=dt)
+
+    def step(self, u, f_disc, omega: float) -> None:
+        self.lti.step(u, f_disc)
+
+    def disc(self) -> np.ndarray:
+        return self.lti.output()
+
+    def journal(self):
+        return None
+
+    def film_force(self):
+        return None
+
+
+def build_plant(p: Params, progress=False):
+    """The plant model named by ``model``: ``step(u, f_disc, omega)``,
+    ``disc()``, ``journal()`` and ``film_force()`` (None when not modelled)."""
+    model = p.str("model", choices=("equivalent_2dof", "fe_linear"))
     dt = p.float("step.dt", positive=True)
     if model == "equivalent_2dof":
-        return DiscretePlant(*equivalent_2dof(p), dt=dt)
-    raise AssertionError(model)  # pragma: no cover - choices checked above
+        return TwoDofPlant(p, dt)
+    from agb_plant_sim.fe_plant import FELinearPlant
+    return FELinearPlant(p, dt, progress=progress)
 
 
 class PlantSimulation:
@@ -83,14 +112,19 @@ class PlantSimulation:
     the encoder angle, and the returned dict holds the outputs.
     """
 
-    def __init__(self, params: Params | None = None, overrides=None):
+    def __init__(self, params: Params | None = None, overrides=None, progress=False):
         self.params = params if params is not None else load("plant", overrides)
         p = self.params
-        self.plant = build_plant(p)
-        self.dt = self.plant.dt
+        self.model_name = p.str("model")
+        self.plant = build_plant(p, progress=progress)
+        self.dt = p.float("step.dt", positive=True)
         self.me = p.float("unbalance.me", nonnegative=True)
         self.unb_phase = p.float("unbalance.phase")
         self.limit = p.float("limits.displacement", positive=True)
+        self.clearance = getattr(self.plant, "clearance", None) or 1.0
+        # touchdown of the journal: its distance from the bearing centre reaches
+        # limits.journal_fraction of the clearance
+        self.journal_limit = p.float("limits.journal_fraction", positive=True) * self.clearance
         self.max_omega = p.float("speed.max_omega", positive=True)
         self.max_acc = p.float("speed.max_acceleration", positive=True)
         self.noise = p.float("noise.displacement_rms", nonnegative=True)
@@ -101,6 +135,7 @@ class PlantSimulation:
         self.omega_target = 0.0
         self.acceleration = self.max_acc
         self.touchdown = False
+        self.y = self.plant.disc()
 
     def set_speed(self, omega: float, acceleration: float = 0.0) -> None:
         """Speed set-point [rad/s] clamped to [0, max]; ramp rate [rad/s²]
@@ -118,19 +153,32 @@ class PlantSimulation:
     def step(self, u, f_ext=(0.0, 0.0)) -> dict:
         u = np.asarray(u, float)
         f = self.unbalance_force() + np.asarray(f_ext, float)
-        y = self.plant.step(u, f)
+        self.plant.step(u, f, self.omega)
+        y = self.plant.disc()
         dw = self.omega_target - self.omega
         self.omega += math.copysign(min(abs(dw), self.acceleration * self.dt), dw)
         self.angle = (self.angle + self.omega * self.dt) % (2 * math.pi)
         self.k += 1
         if self.noise:
             y = y + self.rng.normal(0.0, self.noise, 2)
-        if math.hypot(y[0], y[1]) > self.limit:
+        self.y = y
+        j = self.plant.journal()
+        if math.hypot(y[0], y[1]) > self.limit or (
+                j is not None and math.hypot(j[0], j[1]) >= self.journal_limit):
             self.touchdown = True
+        return self.measurement()
+
+    def measurement(self) -> dict:
+        y = self.y
         return {"step": self.k, "x": float(y[0]), "y": float(y[1]),
                 "omega": self.omega, "angle": self.angle, "touchdown": self.touchdown}
 
-    def measurement(self) -> dict:
-        y = self.plant.output()
-        return {"step": self.k, "x": float(y[0]), "y": float(y[1]),
-                "omega": self.omega, "angle": self.angle, "touchdown": self.touchdown}
+    def bearing(self) -> dict | None:
+        """Journal position and dynamic film force, when the model has them."""
+        j = self.plant.journal()
+        if j is None:
+            return None
+        f = self.plant.film_force()
+        return {"ex": float(j[0]), "ey": float(j[1]), "fx": float(f[0]), "fy": float(f[1]),
+                "eccentricity_ratio": float(math.hypot(j[0], j[1]) / self.clearance),
+                "touchdown": self.touchdown}

@@ -3,7 +3,9 @@
 Topics (relative names; put the node in a namespace such as ``/agb``):
 
 * publishes ``displacement`` (agb_msgs/DiscDisplacement) every step,
-  ``speed`` (agb_msgs/RotorSpeed) every step, ``/clock`` every
+  ``speed`` (agb_msgs/RotorSpeed) every step, ``bearing_state``
+  (agb_msgs/BearingState: journal position, film force, touchdown) every
+  ``bearing_every`` steps when the model has a bearing, ``/clock`` every
   ``clock_every`` steps (simulated time for ``use_sim_time`` nodes);
 * subscribes ``valve_command`` (agb_msgs/ValveCommand),
   ``speed_command`` (agb_msgs/SpeedCommand), ``impact`` (agb_msgs/ImpactForce);
@@ -28,7 +30,7 @@ from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy, HistoryPolicy
 from rosgraph_msgs.msg import Clock
 
-from agb_msgs.msg import DiscDisplacement, ImpactForce, RotorSpeed, SpeedCommand, ValveCommand
+from agb_msgs.msg import BearingState, DiscDisplacement, ImpactForce, RotorSpeed, SpeedCommand, ValveCommand
 from agb_msgs.srv import TriggerImpact
 from agb_plant_sim.plant import PlantSimulation
 from agb_plant_sim.ros_common import load_node_params, run_node, stamp
@@ -45,10 +47,12 @@ class PlantNode(Node):
         self.timeout = float(self.declare_parameter("command_timeout", 0.5).value)
         self.duration = float(self.declare_parameter("duration", 0.0).value)
         self.clock_every = int(self.declare_parameter("clock_every", 5).value)
+        self.bearing_every = int(self.declare_parameter("bearing_every", 5).value)
         self.steps_per_tick = int(self.declare_parameter("steps_per_tick", 5).value)
         tick = float(self.declare_parameter("tick", 0.001).value)
 
         self.sim = PlantSimulation(params)
+        self.get_logger().info(f"plant model {self.sim.model_name}, Ts = {self.sim.dt} s")
         self.dt = self.sim.dt
         self.u = np.zeros(2)
         self.impact: tuple[int, int, np.ndarray] | None = None   # (start step, n steps, peak)
@@ -60,6 +64,7 @@ class PlantNode(Node):
         self.pub_disp = self.create_publisher(DiscDisplacement, "displacement", LOOP_QOS)
         self.pub_speed = self.create_publisher(RotorSpeed, "speed", LOOP_QOS)
         self.pub_clock = self.create_publisher(Clock, "/clock", 10)
+        self.pub_bearing = self.create_publisher(BearingState, "bearing_state", LOOP_QOS)
         self.create_subscription(ValveCommand, "valve_command", self._on_command, LOOP_QOS)
         self.create_subscription(SpeedCommand, "speed_command", self._on_speed, 10)
         self.create_subscription(ImpactForce, "impact", self._on_impact, 10)
@@ -149,6 +154,13 @@ class PlantNode(Node):
         self.pub_disp.publish(d)
         if self.clock_every > 0 and m["step"] % self.clock_every == 0:
             self.pub_clock.publish(Clock(clock=t))
+        if self.bearing_every > 0 and m["step"] % self.bearing_every == 0:
+            b = self.sim.bearing()
+            if b is not None:
+                msg = BearingState(step=m["step"], **b)
+                msg.header.stamp = t
+                msg.header.frame_id = "gas_bearing"
+                self.pub_bearing.publish(msg)
 
 
 def main(args=None) -> int:

@@ -4,7 +4,8 @@
 (lock-stepped), the controller in the requested mode, the run-up speed
 profile and a recorder, spins them until the profile ends (or a stop
 condition), and closes the bag. The bag holds ``displacement``, ``speed``,
-``valve_command`` and ``controller_status`` stamped with simulated time.
+``valve_command``, ``controller_status`` and ``bearing_state`` stamped with
+simulated time.
 """
 from __future__ import annotations
 
@@ -22,6 +23,7 @@ RECORDED = {
     "speed": "agb_msgs/msg/RotorSpeed",
     "valve_command": "agb_msgs/msg/ValveCommand",
     "controller_status": "agb_msgs/msg/ControllerStatus",
+    "bearing_state": "agb_msgs/msg/BearingState",
 }
 
 

@@ -1,12 +1,23 @@
 # Plant used by plant_node (agb_plant_sim/plant_node.py).
 #
-# model: "equivalent_2dof" is the foundation's stand-in for the full
-# finite-element rotor on the MRE gas bearing: the disc as an equivalent
-# 2-DOF (X, Y) mass-spring-damper with the actuator sensitivity B*, an
-# unbalance force and gravity removed (motion about static equilibrium).
-# It exists to prove the ROS 2 plumbing with physically sized numbers;
-# the finite-element + MRE plant replaces it (see README, "Status").
-model: equivalent_2dof
+# model:
+#   fe_linear       - the finite-element rotor (rotor.yaml) on the MRE gas bearing
+#                     (bearing.yaml) linearised about equilibrium at each speed, with
+#                     the piezo valves (valve.yaml) between command and film
+#                     (agb_plant_sim/fe_plant.py);
+#   equivalent_2dof - the disc as an equivalent 2-DOF (X, Y) mass-spring-damper
+#                     with a static B*: the foundation's fast plumbing stand-in.
+# Both move about the static equilibrium (gravity balanced) and add unbalance.
+model: fe_linear
+
+fe_linear:
+  max_rpm: 12000.0      # [rpm] top of the speed grid: the rig's 12,000 rpm (thesis sec. 2.1)
+  speed_points: 25      # [-] grid of 500 rpm: gyroscopic and film coefficients vary by < 1 % between points
+  valves: true          # piezo hysteresis + local PD loop in the loop (thesis sec. 2.2.4); false = ideal valves
+  rotor_overrides: []   # KEY=VALUE overrides of rotor.yaml
+  # J4's design point (sec. 3): injection 4 bar, u0 = 5 V on all four piezos
+  bearing_overrides: ["injection.supply_pressure=4.0e5"]
+  valve_overrides: []   # KEY=VALUE overrides of valve.yaml
 
 step:
   dt: 2.0e-4            # [s] 5 kHz: the dSPACE DS1104 loop rate of the rig (thesis sec. 3.3, J4: Ts = 0.2 ms)
@@ -31,7 +42,8 @@ unbalance:
   phase: 0.0            # [rad] angle of the unbalance at encoder angle 0
 
 limits:
-  displacement: 3.0e-5  # [m] touchdown limit at the disc, assumed: the run-up stops (or flags) beyond it
+  displacement: 3.0e-5  # [m] displacement limit at the disc, assumed (J4 Fig. 9 draws one; its value is not printed)
+  journal_fraction: 1.0 # [-] journal touchdown when its distance from the bearing centre reaches this fraction of h0
 
 speed:
   max_omega: 1256.6370614359173   # [rad/s] 12,000 rpm: turbine limit of the rig (thesis sec. 2.1)
