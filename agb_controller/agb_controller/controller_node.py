@@ -80,6 +80,8 @@ class ControllerNode(Node):
             self._publish_status()
 
     def _on_watchdog(self) -> None:
+        if self.count == 0:
+            return          # armed by the first measurement: no alarm while the plant starts
         if time.monotonic() - self.last_seen > self.watchdog and not self.tripped:
             self.tripped = True
             self.get_logger().warning(f"no valid measurement for {self.watchdog} s")

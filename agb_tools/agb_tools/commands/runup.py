@@ -71,6 +71,10 @@ def run(args) -> Result:
         ref = runs["off"]["sync_1x_at_7000rpm_m"]
         for m, r in runs.items():
             if m != "off" and ref and r["sync_1x_at_7000rpm_m"] is not None:
-                r["reduction_at_7000rpm_pct"] = 100 * (1 - r["sync_1x_at_7000rpm_m"] / ref)
-                lines.append(f"{m}: 1X amplitude at 7000 rpm reduced by {r['reduction_at_7000rpm_pct']:.0f} % vs off")
+                red = r["reduction_at_7000rpm_pct"] = 100 * (1 - r["sync_1x_at_7000rpm_m"] / ref)
+                word = "reduced" if red >= 0 else "increased"
+                lines.append(f"{m}: 1X amplitude at 7000 rpm {word} by {abs(red):.0f} % vs off")
+            if m != "off":
+                r["peak_ratio_to_off"] = r["peak_radial_m"] / runs["off"]["peak_radial_m"]
+                lines.append(f"{m}: run-up peak {r['peak_ratio_to_off']:.2f} x the uncontrolled one")
     return Result(data, "\n".join(lines), [fig])
