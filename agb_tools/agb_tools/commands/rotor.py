@@ -2,7 +2,11 @@
 
 The rotor is built from ``config/rotor.yaml`` (override with ``--set``); the gas
 bearing is the nominal linear one of that file unless ``--kxx`` ... ``--dyy`` are
-given (N/m, N s/m; force on the rotor ``f = -(K q + D q')`` on node 6's x, y).
+given (N/m, N s/m; force on the rotor ``f = -(K q + D q')`` on node 6's x, y), or
+``--bearing mre``: the MRE gas-bearing model (``bearing.yaml``, overrides with
+``--bearing-set``, supply pressure ``--pressure``), linearised about its static
+equilibrium under the rotor's weight share at each speed, synchronous
+coefficients tabulated over speed (cached).
 Nodes are 0-based from the disc end: disc/sensor 1, gas bearing 6, ball bearing 15.
 X points down (toward the bottom injector), rotor spins about +Z.
 """
@@ -24,6 +28,12 @@ def register(sub, common):
 
     def bearing_opts(s):
         g = s.add_argument_group("gas bearing (default: gas_bearing.nominal of rotor.yaml)")
+        g.add_argument("--bearing", choices=("nominal", "mre"), default="nominal",
+                       help="nominal linear coefficients, or the MRE model tabulated over speed")
+        g.add_argument("--pressure", type=float, default=None,
+                       help="with --bearing mre: supply pressure [bar, absolute] (default bearing.yaml)")
+        g.add_argument("--bearing-set", dest="bearing_overrides", action="append", default=[],
+                       metavar="KEY=VALUE", help="with --bearing mre: override a bearing.yaml parameter")
         for c in _COEFS:
             g.add_argument(f"--{c}", type=float, default=None,
                            help=f"{c} [{'N/m' if c[0] == 'k' else 'N s/m'}]")
@@ -55,9 +65,43 @@ def register(sub, common):
     u.set_defaults(func=cmd_unbalance)
 
 
+def _mre_bearing(args, p):
+    """TableBearing of synchronous MRE coefficients over 0..top speed."""
+    import math
+
+    from agb_plant_sim.bearing.table import coefficient_table
+    from agb_plant_sim.params import load
+    from agb_plant_sim.rotor import TableBearing
+    from agb_plant_sim.rotor.rig import build_rig, gas_bearing_static_load
+
+    ov = list(args.bearing_overrides)
+    if args.pressure is not None:
+        if not (math.isfinite(args.pressure) and args.pressure > 1.013):
+            raise UserError(f"--pressure must be an absolute supply pressure above ambient [bar], got {args.pressure}")
+        ov.append(f"injection.supply_pressure={args.pressure * 1e5}")
+    bp = load("bearing", ov)
+    top = max(getattr(args, "rpm_max", None) or p.float("analysis.speed_max_rpm", 12000.0), getattr(args, "rpm", 0.0) or 0.0)
+    speeds = np.linspace(0.0, top, 25)
+    W = gas_bearing_static_load(build_rig(p))
+    tab = coefficient_table(bp, speeds_rpm=speeds, load=[W, 0.0], whirl_ratio=1.0,
+                            progress=not getattr(args, "json", False))
+    ok = tab.ok[0, 0, 0]
+    if not ok.all():
+        raise UserError(f"the MRE bearing has no equilibrium at {speeds[~ok]} rpm with these parameters")
+    K, D = tab.K[0, 0, 0], tab.D[0, 0, 0]
+    bearing = TableBearing(node=p.int("gas_bearing.node"), speeds=speeds * RPM, K=K, D=D)
+    mid = len(speeds) // 2
+    return bearing, {"K": K[mid], "D": D[mid], "source": f"MRE model at {bp.float('injection.supply_pressure') / 1e5:.1f} bar, "
+                     f"synchronous, tabulated 0-{top:.0f} rpm (shown: {speeds[mid]:.0f} rpm)",
+                     "table": {"speeds_rpm": speeds, "K": K, "D": D, "key": tab.key}}
+
+
 def _build(args):
     from agb_plant_sim.rotor.rig import build_rig, load_rig_params, nominal_gas_coefficients
     p = load_rig_params(args.overrides)
+    if getattr(args, "bearing", "nominal") == "mre":
+        gb, bearing = _mre_bearing(args, p)
+        return p, build_rig(p, gas_bearing=gb), bearing
     K, D = nominal_gas_coefficients(p)
     given = {c: getattr(args, c) for c in _COEFS if getattr(args, c) is not None}
     for c, v in given.items():
@@ -83,7 +127,7 @@ def _model_data(model, bearing):
                                             ("disc_node", "sensor_node", "gas_bearing_node",
                                              "ball_bearing_node")},
             "gas_bearing_static_load_N": gas_bearing_static_load(model),
-            "gas_bearing": {"K": bearing["K"], "D": bearing["D"], "source": bearing["source"]},
+            "gas_bearing": {k: v for k, v in bearing.items()},
             "params_digest": model.meta["params_digest"]}
 
 
