@@ -16,7 +16,7 @@ def test_campbell_with_mre_bearing(tmp_path):
     K = doc["gas_bearing"]["table"]["K"]
     kxx = [k[0][0] for k in K]
     assert max(kxx) / min(kxx) > 1.01            # speed-dependent coefficients are really used
-    crit = doc["campbell"]["critical"]
+    crit = doc["campbell"]["critical_speeds"]
     assert [c["whirl"] for c in crit[:2]] == ["B", "F"] and crit[0]["rpm"] < crit[1]["rpm"]
     assert (tmp_path / "rotor_campbell.png").exists()
 
