@@ -16,6 +16,11 @@ from agb_plant_sim.bearing.injection import cd_eu, profile_integral
 ONE = ["injection.injectors.top.open=false", "injection.injectors.left.open=false",
        "injection.injectors.right.open=false", "injection.profile=annular",
        "grid.cluster_amp=8"]   # finest cell 0.18 mm: resolves the 0.15 mm annulus (forces/flows converged to < 0.3 %)
+# J1's CFD (Tables 3-5) is built on the NOMINAL clearance h0 = 25 um (eccentricities
+# 5 / 10 / 15 um = 20 / 40 / 60 %): these model-vs-model comparisons keep it, while
+# the rig default is the 36 um effective clearance calibrated in bearing.yaml on the
+# measured dynamics (tests/test_rotor_bearing_calibration.py).
+J1_GEOMETRY = ["bearing.clearance=25e-6"]
 ECC = (0.2, 0.4, 0.6)
 # J1 Table 3 (MRE, annular, N) and Table 4 (MRE, annular; printed "10^5 m^3/s",
 # but the values are MASS flows in 1e-5 kg/s: our mass flow matches them within
@@ -27,7 +32,8 @@ CFD = {3: (2.08, 1.18, 0.46), 5: (5.43, 3.21, 1.36), 7: (9.98, 6.00, 2.58)}
 
 
 def j1(pbar, model="unity", *extra):
-    return GasBearing(overrides=ONE + [f"discharge.model={model}", f"injection.supply_pressure={pbar}e5", *extra])
+    return GasBearing(overrides=ONE + J1_GEOMETRY + [f"discharge.model={model}", f"injection.supply_pressure={pbar}e5",
+                                                     *extra])
 
 
 @pytest.fixture(scope="module")
@@ -126,7 +132,9 @@ def production():
 def test_bstar_7bar_0rpm_5V(production):
     # J3 (7 bar, 0 rpm, u = 5 V): Bxx ~ 17, Byy ~ 13, Bxy ~ 1.5, Byx ~ 0.39 N/V,
     # nearly independent of speed over 2-5 krpm. The model is symmetric, so at
-    # 0 rpm its direct terms are nearly equal (22.3 / 23.2 N/V) and cross terms
+    # 0 rpm its direct terms are nearly equal (12.9 / 12.3 N/V with the 36 um
+    # effective clearance, -24 / -5 % from J3; 22.3 / 23.2 at the nominal 25 um,
+    # +31 / +78 %: one of the reasons for the calibration) and cross terms
     # vanish; with speed they appear at ~5 % of the direct terms. Tolerance:
     # "of the order of" -> direct terms within a factor 2 of J3, cross terms
     # below a tenth of the direct ones, speed dependence < 10 % over 0-5 krpm.
@@ -152,20 +160,30 @@ def test_fig17_equilibrium_rises_with_pressure():
 
 
 def test_fig41_equilibrium_vs_pressure_and_speed():
-    # Thesis Fig. 4.1 / J1 Fig. 18: 4, 6, 8 bar, 200-4000 rpm: higher pressure
-    # lifts the journal at every speed; with four injectors the vertical position
-    # (up positive) lies inside the figure's range -6 .. +8 um and barely changes
-    # with speed in this range (the thesis: hydrodynamics dominate only above).
-    base = GasBearing(overrides=["discharge.model=constant", "injection.profile=annular",
-                                 "grid.n_theta=64", "grid.n_z=16"])
+    # Thesis Fig. 4.1 = J1 Fig. 18: 4, 6, 8 bar, 50-4000 rpm. J1's experiments
+    # (section "Experimental validation") use the ONE bottom injector (the other
+    # three closed, "small leakage flow is observed in the three additional
+    # injectors"), with the MRE + Cd = 0.0097 (annular) as the theory; that is
+    # also the only layout in which the journal can sit ABOVE the centre, as the
+    # figure's ordinate (-6 .. +8 um) implies. Checks: higher pressure lifts the
+    # journal at every speed; the position barely changes with speed over this
+    # range (the thesis: hydrodynamics dominate only above 4 krpm); and it lies
+    # inside the plotted range widened by the thesis' model-experiment gap
+    # (< 2 um): -8 .. +10 um. With the 36 um effective clearance (bearing.yaml):
+    # -6.9 / +2.6 / +9.0 um (4 / 6 / 8 bar, 200 rpm); the nominal 25 um gives
+    # +6.1 / +14.5 / +19.8 um, far above the plot -- one of the measured data sets
+    # behind the effective clearance. (This test used four injectors before the
+    # calibration; their positions are -10 / -5 / -3.6 um, all below the centre.)
+    base = GasBearing(overrides=ONE + ["discharge.model=constant", "grid.n_theta=64", "grid.n_z=16"])
     up = {}
     for pb in (4, 6, 8):
         gb = base.with_overrides([f"injection.supply_pressure={pb}e5"])
         up[pb] = np.array([-gb.equilibrium(None, 0.0, rpm_to_rad(r), voltages=0.0).eX for r in (200, 2000, 4000)])
     assert np.all(up[4] < up[6]) and np.all(up[6] < up[8])
+    assert up[4].min() < 0 < up[8].min()          # below the centre at 4 bar, above it at 8 bar
     for v in up.values():
-        assert np.all((v > -6e-6) & (v < 8e-6))
-        assert np.ptp(v) < 0.5e-6
+        assert np.all((v > -8e-6) & (v < 10e-6)), v
+        assert np.ptp(v) < 1.0e-6
 
 
 def test_cd_models_close_at_ut_and_fall_with_voltage():
@@ -190,19 +208,26 @@ def test_one_bottom_injector_damps_about_ten_times_more_than_four():
     # Thesis §4.2 / J2: "By using one single injector positioned at the bearing
     # bottom, the damping ratio associated with the first mode shape can be
     # increased ten-fold when compared to 4 injectors equally pressurized"
-    # (7 bar, 5 V). At the film level (3 krpm, synchronous) the model gives
-    # Dxx 5070 vs 512 N s/m (x9.9) while Kxx halves; require a factor > 5.
+    # (7 bar, 5 V). Film level (3 krpm, synchronous): with the 36 um effective
+    # clearance the one-injector film has ~2.5-3x the direct damping of the four
+    # (it was ~10x at the nominal 25 um, whose four-injector film is stiff and
+    # lightly damped) while its stiffness drops 2-12x; the damping RATIO of the
+    # first rotor mode, the quantity the thesis states, rises ~27x (0.35 vs 0.013:
+    # tests/test_rotor_bearing_calibration.py). Here: direct damping > 2x.
     four = _eq_coeffs([], 5.0)
     one = _eq_coeffs(["injection.injectors.top.open=false", "injection.injectors.left.open=false",
                       "injection.injectors.right.open=false"], 5.0)
-    assert one.D[0, 0] > 5 * four.D[0, 0] and one.D[1, 1] > 5 * four.D[1, 1]
+    assert one.D[0, 0] > 2 * four.D[0, 0] and one.D[1, 1] > 2 * four.D[1, 1]
+    assert one.K[1, 1] < 0.5 * four.K[1, 1]
 
 
-@pytest.mark.xfail(strict=False, reason="with the J1-calibrated Cd/l0 the film damping FALLS from 0 to 5 V "
-                   "(1127 -> 512 N s/m): the growing lag of the hydrostatic stiffness outweighs the squeeze "
-                   "film; the thesis trend appears for discharge.scale <= 0.3 (see bearing.yaml)")
 def test_thesis_damping_rises_with_voltage_four_injectors():
     # Thesis §4.2 case B: "the higher the piezoactuator input voltage, the higher
     # the damping ratio" (7 bar, four injectors). Film-level proxy: Dxx, Dyy.
+    # Was an xfail at the nominal 25 um clearance (Dxx 1117 -> 501 N s/m from 0 to
+    # 5 V: the stiff, strongly fed film's hydrostatic lag dominated). With the
+    # 36 um effective clearance (calibrated on J4's critical speeds, not on this
+    # trend) Dxx 153 -> 240 and Dyy 125 -> 345 N s/m, and the first mode's
+    # damping ratio rises 0.003 -> 0.013 (bench/calib_rotor_bearing.py).
     d0, d5 = _eq_coeffs([], 0.0).D, _eq_coeffs([], 5.0).D
     assert d5[0, 0] > d0[0, 0] and d5[1, 1] > d0[1, 1]

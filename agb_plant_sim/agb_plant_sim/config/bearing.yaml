@@ -8,7 +8,25 @@
 bearing:
   diameter: 0.040          # D [m]: thesis §2.2 / J1 "Test facilities" (D = 40 mm)
   length: 0.040            # L [m]: same source (L = 40 mm)
-  clearance: 25.0e-6       # h0 [m]: nominal radial clearance, J1 (25 um; CFD eccentricities 5/10/15 um = 20/40/60 %)
+  clearance: 36.0e-6       # h0 [m]: EFFECTIVE radial clearance of the rig, calibrated (nominal 25 um: thesis Tab. 2.1, J1-J4; the
+                           #   J1 CFD of Tables 3-5 is built on the nominal 25 um, so the J1 tests override back to 25 um, and l0 below,
+                           #   an orifice property calibrated on that CFD, is unchanged). The thesis reports no measured clearance.
+                           #   Why 36 um: with the nominal 25 um this MRE misses every MEASURED quantity of the rig at once --
+                           #   J3 B* (7 bar, 0 rpm, 5 V) 22.3/23.2 vs 17/13 N/V; thesis Fig. 4.2 (7 bar, 5 V, 2-5 krpm) first pair
+                           #   169/176 Hz vs the 120-155 Hz band, zeta 0.003 vs 0.01-0.07; J4 critical speeds (4 bar, 5 V) 9,020/9,730
+                           #   vs 7,000-8,000 rpm; thesis §4.2 film damping FALLS with voltage (it rises); J1 Fig. 18 = thesis Fig. 4.1
+                           #   (ONE bottom injector, J1 "Experimental validation") journal lift 4/6/8 bar up to +20 um vs the plotted
+                           #   -6..+8 um. One parameter, fitted on ONE target -- J4's measured 1X critical speeds 7,000-8,000 rpm
+                           #   (satisfied for h0 = 34-37.5 um) -- then checked on the others it was not fitted to (h0 = 36 um):
+                           #   B* 12.9/12.3 N/V (-24/-5 %), Fig. 4.2 pair 146-148/153-155 Hz with zeta 0.013/0.007, film damping
+                           #   rising with voltage, forward frequency falling with voltage (J2 Fig. 9, thesis Fig. 4.3), Fig. 4.1 lift
+                           #   -6.9/+2.6/+9.0 um at 4/6/8 bar (inside the plot range +-1 um; the thesis' model-experiment gap is < 2 um),
+                           #   criticals 7,440/7,860 rpm, second pair 4 bar / 8 krpm near J2's 269/290 Hz. Rejected alternatives
+                           #   (bench/calib_rotor_bearing.py, tests/test_rotor_bearing_calibration.py): discharge.scale (contradicts the
+                           #   J1 CFD flows and still leaves the criticals at 8,500-9,000 rpm for the scale 0.3 that fits B*), gauge
+                           #   pressures (stiffer), Cd models (K within 15 %), rotor geometry (see rotor.yaml). What it stands for
+                           #   physically is not identified: as-built clearance above nominal, or compliance the rigid-housing
+                           #   isothermal MRE leaves out (housing/pedestal, orifice feed volume); 34-37.5 um all meet J4.
   viscosity: 1.846e-5      # mu [Pa s]: air at 300 K (Incropera & DeWitt, Fundamentals of Heat and Mass Transfer, Table A.4: 184.6e-7 N s/m^2); the thesis gives no value
   ambient_pressure: 1.013e5  # Patm [Pa]: standard atmosphere (edge boundary condition, J1 eq. 10)
   gas_constant: 287.05     # R_air [J/(kg K)]: dry air (ideal gas, J1 eq. 2); only converts p to density for mass flows
@@ -41,9 +59,12 @@ injection:
 discharge:
   model: eu                # eu (thesis eq. 3.8) | constant | pressure (J1 eq. 13) | unity (uncorrected MRE, J1 Tables 1-4)
   scale: 1.0               # multiplier on every Cd (sensitivity studies; 1 = calibrated model: J1 CFD flows via l0, eq. 3.8 as printed).
+                           #   Numbers below AT THE NOMINAL h0 = 25 um (the study that led to the effective clearance above):
                            #   7 bar, 5 V, 3 krpm, 35.2 N: scale 1 -> K 15.7/16.0 MN/m, D 512/399 N s/m, B* 22/23 N/V, D falls with voltage;
                            #   0.3 -> K 9.4/7.9, D 788/1198 (rises with voltage, the thesis §4.2 trend), B* 12.0/11.1 (J3: 17/13);
-                           #   0.1 -> K 7.6/2.8, D 1225/2803, B* 6.6/3.2. Not the default: the J1 numbers fix Cd/l0 to scale 0.65-0.9.
+                           #   0.1 -> K 7.6/2.8, D 1225/2803, B* 6.6/3.2. Not the default: the J1 numbers fix Cd/l0 to scale 0.65-0.9,
+                           #   and no scale brings J4's 4 bar critical speeds into 7,000-8,000 rpm (scale 0.3: 8,540/8,930 rpm).
+                           #   At h0 = 36 um and scale 1: K 6.9/6.0 MN/m, D 240/345 N s/m, B* 12.9/12.3 N/V, D rises with voltage.
   constant: 0.0097         # J1: constant Cd that fitted the static experiments best (annular profile)
   closed_voltage: 10.0     # uT [V]: 10 V closes the 45 um pin gap (thesis §2.2.4, PI P-841.3B 45 um at 10 V); Cd ~ (1 - u/uT)
   eu_in_percent: true      # eq. 3.8 e/h in PERCENT: the only reading reproducing thesis Fig. 3.3 (see injection.cd_eu). e is taken per
