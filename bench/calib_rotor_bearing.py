@@ -107,6 +107,16 @@ def variant(rig, W, name, ov, quick=False):
     print(line, flush=True)
 
 
+def sweep(rig, W, label, ov):
+    print(f"\n{label}, 7 bar, 3 krpm, voltage sweep:")
+    gb7 = GasBearing(overrides=dict(ov, **{"injection.supply_pressure": 7.0e5}))
+    for v in (0.0, 2.0, 5.0, 7.0, 9.0):
+        eq, c = film(gb7, W, 3000, v)
+        r = pair(rig, 3000, c.K, c.D)
+        print(f"  {v:3.0f} V: e_X {eq.eX * 1e6:4.1f} um K {fmt2(c.K, 1e6)} MN/m D {fmt2(c.D, 1, 0)} "
+              f"f {r.freq_hz[0]:.1f}/{r.freq_hz[1]:.1f} Hz zeta {r.zeta[0]:.4f}/{r.zeta[1]:.4f}")
+
+
 def main():
     quick = "--quick" in sys.argv
     rig = build_rig()
@@ -122,25 +132,22 @@ def main():
     kn, rn = needed_stiffness(rig)
     print(f"needed for 120/140 Hz at 3 krpm: kxx, kyy = {kn[0] / 1e6:.2f}, {kn[1] / 1e6:.2f} MN/m "
           f"-> second pair {rn.freq_hz[2]:.1f}/{rn.freq_hz[3]:.1f} Hz (J2: 269/290)")
-    print("\ndefault bearing, 7 bar, 3 krpm, voltage sweep:")
-    gb7 = GasBearing(overrides={"injection.supply_pressure": 7.0e5})
-    for v in (0.0, 2.0, 5.0, 7.0, 9.0):
-        eq, c = film(gb7, W, 3000, v)
-        r = pair(rig, 3000, c.K, c.D)
-        print(f"  {v:3.0f} V: e_X {eq.eX * 1e6:4.1f} um K {fmt2(c.K, 1e6)} MN/m D {fmt2(c.D, 1, 0)} "
-              f"f {r.freq_hz[0]:.1f}/{r.freq_hz[1]:.1f} Hz zeta {r.zeta[0]:.4f}/{r.zeta[1]:.4f}")
+    for label, ov in (("default bearing (h0 36 um)", {}), ("nominal h0 25 um", {"bearing.clearance": 25e-6})):
+        sweep(rig, W, label, ov)
     print("\nvariants (7 bar rows: synchronous K, D at 3 krpm; 4 bar rows: J4 design point):")
-    variants = [("default", {})]
-    variants += [(f"discharge.scale={s}", {"discharge.scale": s}) for s in (0.5, 0.3, 0.1)]
-    variants += [(f"clearance={h * 1e6:.0f} um", {"bearing.clearance": h}) for h in (35e-6, 40e-6)]
+    nominal = {"bearing.clearance": 25e-6}          # thesis Tab. 2.1 nominal clearance
+    variants = [("default (effective h0 36 um)", {}), ("nominal h0 25 um", nominal)]
+    variants += [(f"h0 25 um, discharge.scale={s}", dict(nominal, **{"discharge.scale": s})) for s in (0.5, 0.3, 0.1)]
+    variants += [(f"clearance={h * 1e6:.0f} um", {"bearing.clearance": h}) for h in (30e-6, 34e-6, 38e-6, 40e-6)]
     variants += [("Cd model pressure (J1 eq.13), annular", {"discharge.model": "pressure",
                                                             "injection.profile": "annular"}),
                  ("supply pressures gauge", {"injection.supply_pressure_reference": "gauge"}),
+                 ("h0 25 um, gauge", dict(nominal, **{"injection.supply_pressure_reference": "gauge"})),
                  ("one bottom injector", ONE)]
     if quick:
-        variants = variants[:1] + variants[2:3]
+        variants = variants[:2]
     for name, ov in variants:
-        variant(rig, W, name, ov, quick=quick and name != "default")
+        variant(rig, W, name, ov, quick=quick and not name.startswith("default"))
 
 
 if __name__ == "__main__":
