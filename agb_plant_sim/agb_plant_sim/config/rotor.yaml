@@ -57,7 +57,19 @@ shaft:
   # stiffness gives a first (rigid-body) frequency of 120 Hz has its second
   # frequency at 269 Hz and the plane giving 140 Hz has 290 Hz, the four
   # frequencies of J2 ("w1..w4 = 120, 140, 269, 290 Hz"). Exact least-squares fit
-  # gave 70.3 mm and 37.0 mm, rounded to 70 and 37 mm. The 759 Hz "first bending
+  # gave 70.3 mm and 37.0 mm, rounded to 70 and 37 mm (kxx, kyy = 3.0 / 4.8e6 N/m
+  # give all four at 3 krpm). Consistency with the MRE bearing (bench/
+  # calib_rotor_bearing.py, tests/test_rotor_bearing_calibration.py): at the nominal
+  # 25 um clearance its film is 15.7 / 16.1e6 N/m at 7 bar (pair 169/176 Hz, 1X
+  # criticals 9,020/9,730 rpm at 4 bar); the bearing's 36 um EFFECTIVE clearance
+  # (bearing.yaml, fitted on J4's criticals 7,000-8,000 rpm) gives 3.9 / 3.3e6 N/m at
+  # the J4 design point 4 bar / 8 krpm (124/131 Hz, second pair 266/284 Hz) and
+  # 6.9 / 6.0e6 at 7 bar / 5 V (147/154 Hz, inside thesis Fig. 4.2's 120-155 Hz).
+  # A different admissible geometry instead (same diameters and nodes, 500 mm,
+  # 2.04 kg) does NOT reproduce J2 with the stiff nominal-clearance film: best
+  # 127/130/279/279 Hz for a contorted layout (bench/calib_rotor_geometry.py) --
+  # an isotropic stiff film cannot split backward/forward by 20 Hz. Geometry kept.
+  # The 759 Hz "first bending
   # frequency of shaft-disc" [J2, citing Morosi & Santos] was NOT used: see the
   # report of issue 3 (free-free gives it only for a stiffer shaft).
   sections:
@@ -116,8 +128,11 @@ ball_bearing:                     # SKF 1200 ETN9 self-aligning: translations on
 
 gas_bearing:
   node: 6                         # [thesis §3.2; J4 eq. 16 rows 24-25] 0-based
-  # Nominal LINEAR gas bearing for the CLI and tests until the MRE bearing issue
-  # lands (it will replace this by its K, D table over speed / frequency).
+  # Nominal LINEAR gas bearing for the CLI and the FE-only tests (the plant uses the
+  # MRE bearing's K, D table over speed). For comparison, the MRE bearing with its
+  # 36 um effective clearance gives at 4 bar / 5 V / 8 krpm (J4 design point) K =
+  # [3.87 0.32; -0.24 3.32]e6 N/m, D = [721 -92; 95 686] N s/m: modes 124.1 / 131.1 /
+  # 266.3 / 283.5 Hz, zeta 0.066 / 0.035, 1X criticals 7,440 / 7,860 rpm.
   # Direct stiffness in the 1-5e6 N/m range the bearing model gives; these values put
   # the two rigid-body critical speeds at about 7,300 and 7,900 rpm, inside the
   # thesis' 7,000-8,000 rpm (J4, 4 bar), with J4's design speed 8,000 rpm just above.
