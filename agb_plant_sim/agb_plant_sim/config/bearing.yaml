@@ -17,16 +17,20 @@ bearing:
                            #   vs 7,000-8,000 rpm; thesis §4.2 film damping FALLS with voltage (it rises); J1 Fig. 18 = thesis Fig. 4.1
                            #   (ONE bottom injector, J1 "Experimental validation") journal lift 4/6/8 bar up to +20 um vs the plotted
                            #   -6..+8 um. One parameter, fitted on ONE target -- J4's measured 1X critical speeds 7,000-8,000 rpm
-                           #   (satisfied for h0 = 34-37.5 um) -- then checked on the others it was not fitted to (h0 = 36 um):
-                           #   B* 12.9/12.3 N/V (-24/-5 %), Fig. 4.2 pair 146-148/153-155 Hz with zeta 0.013/0.007, film damping
-                           #   rising with voltage, forward frequency falling with voltage (J2 Fig. 9, thesis Fig. 4.3), Fig. 4.1 lift
-                           #   -6.9/+2.6/+9.0 um at 4/6/8 bar (inside the plot range +-1 um; the thesis' model-experiment gap is < 2 um),
-                           #   criticals 7,440/7,860 rpm, second pair 4 bar / 8 krpm near J2's 269/290 Hz. Rejected alternatives
-                           #   (bench/calib_rotor_bearing.py, tests/test_rotor_bearing_calibration.py): discharge.scale (contradicts the
-                           #   J1 CFD flows and still leaves the criticals at 8,500-9,000 rpm for the scale 0.3 that fits B*), gauge
-                           #   pressures (stiffer), Cd models (K within 15 %), rotor geometry (see rotor.yaml). What it stands for
-                           #   physically is not identified: as-built clearance above nominal, or compliance the rigid-housing
-                           #   isothermal MRE leaves out (housing/pedestal, orifice feed volume); 34-37.5 um all meet J4.
+                           #   (both inside for h0 ~ 35-38 um: 35 um gives 7,650/8,010, 38 um 6,990/7,620 rpm) -- then checked on
+                           #   the others, which were not fitted (h0 = 36 um): B* 12.9/12.3 N/V (-24/-5 %); Fig. 4.2 pair
+                           #   146-148/153-155 Hz, zeta 0.013/0.007; film damping rising and forward frequency falling with voltage
+                           #   (thesis §4.2, Fig. 4.3, J2 Fig. 9-10); Fig. 4.1 lift -6.9/+2.6/+9.0 um at 4/6/8 bar (plot range +-1 um;
+                           #   the thesis' model-experiment gap is < 2 um); one bottom injector damps the 1st mode x27 (thesis: ~x10).
+                           #   Result at the J4 design point (4 bar, 5 V, 8 krpm): K 3.9/3.3e6 N/m, modes 124/131/266/284 Hz, criticals
+                           #   7,440/7,860 rpm. Rejected alternatives (bench/calib_rotor_bearing.py, tests/test_rotor_bearing_
+                           #   calibration.py): discharge.scale (contradicts the J1 CFD flows; the scale 0.3 that fits B* leaves the
+                           #   criticals at 8,540/8,930 rpm), gauge pressures (stiffer), the other Cd models at 25 um (K within 16 %),
+                           #   another rotor geometry (rotor.yaml). Not reached: J2's theoretical 120/140 Hz at 7 bar (147/154 Hz),
+                           #   J3's Bxx/Byy anisotropy, J4's 130/150 Hz at 11 krpm (124/133 Hz). What 36 um stands for physically is
+                           #   not identified: an as-built clearance above nominal, or compliance the rigid-housing isothermal MRE
+                           #   leaves out (housing/pedestal, orifice feed volume). Synchronous K, D: over whirl frequencies 0-150 Hz
+                           #   they change < 2.5 %, so the whirl-frequency choice does not matter here.
   viscosity: 1.846e-5      # mu [Pa s]: air at 300 K (Incropera & DeWitt, Fundamentals of Heat and Mass Transfer, Table A.4: 184.6e-7 N s/m^2); the thesis gives no value
   ambient_pressure: 1.013e5  # Patm [Pa]: standard atmosphere (edge boundary condition, J1 eq. 10)
   gas_constant: 287.05     # R_air [J/(kg K)]: dry air (ideal gas, J1 eq. 2); only converts p to density for mass flows
