@@ -30,7 +30,7 @@ bearing:
                            #   J3's Bxx/Byy anisotropy, J4's 130/150 Hz at 11 krpm (124/133 Hz). What 36 um stands for physically is
                            #   not identified: an as-built clearance above nominal, or compliance the rigid-housing isothermal MRE
                            #   leaves out (housing/pedestal, orifice feed volume). Synchronous K, D: over whirl frequencies 0-150 Hz
-                           #   they change < 2.5 %, so the whirl-frequency choice does not matter here.
+                           #   K changes < 3.5 % and the modes < 1 %, so the whirl-frequency choice does not matter here.
   viscosity: 1.846e-5      # mu [Pa s]: air at 300 K (Incropera & DeWitt, Fundamentals of Heat and Mass Transfer, Table A.4: 184.6e-7 N s/m^2); the thesis gives no value
   ambient_pressure: 1.013e5  # Patm [Pa]: standard atmosphere (edge boundary condition, J1 eq. 10)
   gas_constant: 287.05     # R_air [J/(kg K)]: dry air (ideal gas, J1 eq. 2); only converts p to density for mass flows
