@@ -38,11 +38,15 @@ equivalent_2dof:
   b_star: [[17.0, 1.5], [0.39, 13.0]]
 
 unbalance:
-  me: 3.0e-6            # [kg m] assumed: 2 um mass eccentricity of the 1.5 kg disc (ISO 1940 G2.5 at 12 krpm allows ~2 um)
+  # [kg m] J4's "residual mass unbalance" is not quantified. Assumed: 3 g mm, a 2 um
+  # mass eccentricity of the 1.5 kg disc (ISO 1940 G2.5 at 12 krpm allows ~2 um). With it
+  # the uncontrolled run-up peaks at about 26 um at the disc near 8,000 rpm, past J4's
+  # 20 um displacement limit as J4 Fig. 9 shows; the response is linear in me.
+  me: 3.0e-6
   phase: 0.0            # [rad] angle of the unbalance at encoder angle 0
 
 limits:
-  displacement: 3.0e-5  # [m] displacement limit at the disc, assumed (J4 Fig. 9 draws one; its value is not printed)
+  displacement: 2.0e-5  # [m] displacement limit at the disc: J4 Fig. 9 draws it at +/-20 um, "the vibration level of the rotor necessary to hit the bearings wall"
   journal_fraction: 1.0 # [-] journal touchdown when its distance from the bearing centre reaches this fraction of h0
 
 speed:
