@@ -3,7 +3,11 @@
 Topics (relative names; put the node in a namespace such as ``/agb``):
 
 * publishes ``displacement`` (agb_msgs/DiscDisplacement) every step,
-  ``speed`` (agb_msgs/RotorSpeed) every step, ``bearing_state``
+  ``speed`` (agb_msgs/RotorSpeed) every step, ``impact_force``
+  (agb_msgs/ImpactForce, the rig's hammer force transducer) every step
+  while a hammer pulse acts (``step`` = the sample over which the force is
+  held, so the displacement of ``step + 1`` is the first to feel it),
+  ``bearing_state``
   (agb_msgs/BearingState: journal position, film force, touchdown) every
   ``bearing_every`` steps when the model has a bearing, ``/clock`` every
   ``clock_every`` steps (simulated time for ``use_sim_time`` nodes);
@@ -65,6 +69,7 @@ class PlantNode(Node):
         self.pub_speed = self.create_publisher(RotorSpeed, "speed", LOOP_QOS)
         self.pub_clock = self.create_publisher(Clock, "/clock", 10)
         self.pub_bearing = self.create_publisher(BearingState, "bearing_state", LOOP_QOS)
+        self.pub_force = self.create_publisher(ImpactForce, "impact_force", LOOP_QOS)
         self.create_subscription(ValveCommand, "valve_command", self._on_command, LOOP_QOS)
         self.create_subscription(SpeedCommand, "speed_command", self._on_speed, 10)
         self.create_subscription(ImpactForce, "impact", self._on_impact, 10)
@@ -125,7 +130,10 @@ class PlantNode(Node):
         for _ in range(steps):
             if self.done:
                 return
-            self.sim.step(self.u, self._external_force())
+            f = self._external_force()
+            if self.impact is not None:
+                self._publish_force(f)
+            self.sim.step(self.u, f)
             self._publish()
             if self.duration and self.sim.k * self.dt >= self.duration:
                 self.done = True
@@ -141,6 +149,12 @@ class PlantNode(Node):
                                       f"holding the last one ({self.missed_commands} missed)",
                                       throttle_duration_sec=1.0)
             self._advance(1)
+
+    def _publish_force(self, f: np.ndarray) -> None:
+        msg = ImpactForce(step=self.sim.k, fx=float(f[0]), fy=float(f[1]))
+        msg.header.stamp = stamp(self.sim.k * self.dt)
+        msg.header.frame_id = "disc"
+        self.pub_force.publish(msg)
 
     def _publish(self) -> None:
         m = self.sim.measurement()

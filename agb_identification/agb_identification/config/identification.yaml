@@ -1,0 +1,58 @@
+# Grey-box identification (agb_identification/identifier_node.py, `agb identify`).
+# Pierart 2016, J2 (IMechE J Eng Tribology) and J3: equivalent 2-DOF model,
+# prediction error method, vertical and horizontal hammer impacts.
+
+hammer:
+  # [N] peak of the half-sine. J2/J3 keep the rotor amplitude "lower than 30 % of the
+  # bearing gap" and give no force. With the fe_linear plant 20 N gives about 7 um at the
+  # disc and 4 um at the journal, i.e. 20 % and 10 % of the 36 um gap: linear, and well
+  # above any probe noise (assumed)
+  peak: 20.0
+  # [s] pulse length. A half-sine of length T is down 3 dB at f = 0.6/T and has its
+  # first zero at 1.5/T: T = 1 ms excites flat to ~350 Hz and -3 dB at 600 Hz, the
+  # plastic tip's range of J2 Fig. 12(b) ("up to approximately 600 Hz"), covering the
+  # first four modes (120-290 Hz). 5 samples at Ts = 0.2 ms, so the pulse is resolved
+  duration: 1.0e-3
+
+record:
+  # [s] fitted length after each impact: >= 5 decay times 1/(zeta wn) of the first modes
+  # (zeta ~ 0.05 at 123 Hz: 26 ms; zeta 0.02: 65 ms, 3 decay times); beyond it the
+  # response is below the noise (assumed; J2 Figs. 7-8 show about 0.1-0.2 s)
+  window: 0.2
+  # [samples] kept before the impact onset (the onset is where the force first exceeds
+  # onset_threshold of its peak): the fit starts from rest a few samples before the hit
+  pre_samples: 5
+  onset_threshold: 0.05
+  # [s] reference record (same speed, no impact) for the run-out / 1X subtraction
+  # (thesis sec. 2.3.1); at least two revolutions at low speed (enforced)
+  reference: 0.2
+  # [s] settling of the unbalance response before the reference (`agb identify`):
+  # > 10 decay times of the least damped first mode
+  settle: 0.3
+  # [s] quiet time after each window before the next impact (`agb identify`)
+  rest: 0.05
+  # [-] relative speed difference allowed between reference and impacts
+  speed_tolerance: 0.01
+  # [-] response limit as a fraction of the bearing gap (J2/J3: 30 %); a warning, not
+  # an error, since the record may still be useful
+  amplitude_fraction: 0.30
+  # [m] bearing gap for the amplitude check; null: bearing.clearance of bearing.yaml
+  gap: null
+  # [s] sample time; null: step.dt of plant.yaml (the rig's 5 kHz)
+  sample_time: null
+
+fit:
+  # [-] stop when the parameter step is below 1 % of the parameters (J2/J3: "until the
+  # parameters change by less than 1 %"); also the relative cost change tol^2
+  tolerance: 0.01
+  # [-] maximum Gauss-Newton (Jacobian) iterations; the fits converge in 2-6
+  max_iterations: 100
+  # false: M = m0 (L L^T + s J), 4 mass coefficients as the thesis' 12 unknowns;
+  # true: symmetric positive definite M (11 unknowns)
+  symmetric_mass: false
+  # [Hz] band for the peak picking of the initial guess: the hammer's range (J2 Fig. 12)
+  band: [20.0, 600.0]
+
+node:
+  # [s] how much of the stream the identifier node keeps (reference + two impacts)
+  buffer: 2.0

@@ -1,0 +1,83 @@
+"""Simulated hammer test on the plant model (core, no ROS), and the model's own modes.
+
+:func:`impact_test` runs a :class:`agb_plant_sim.plant.PlantSimulation` at a
+constant speed the way the rig is tested (thesis §2.3.1, J2, J3): settle the
+unbalance response, record a reference without impact, then a vertical and a
+horizontal half-sine hammer impact on the disc, each followed by a quiet
+window. It returns the continuous stream that
+:func:`agb_identification.pipeline.identify_stream` takes, with the same
+sample conventions as ``plant_node``: ``force[k]`` acts over sample k,
+``y[k]`` and ``angle[k]`` are the measurement at sample k.
+
+:func:`plant_modes` gives the complex modes of the FE model at the same speed
+with the plant's own bearing coefficients (``plant.K[i]``, ``plant.D[i]`` at
+the speed grid point), the reference the identification is compared with.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+__all__ = ["half_sine", "impact_test", "plant_modes"]
+
+
+def half_sine(peak: float, duration: float, dt: float) -> np.ndarray:
+    """Samples of a half-sine pulse (the plant node's hammer): n = round(duration/dt)
+    samples ``peak sin(pi (i + 1/2) / n)``."""
+    n = max(1, int(round(duration / dt)))
+    return peak * np.sin(math.pi * (np.arange(n) + 0.5) / n)
+
+
+def impact_test(sim, rpm: float, *, peak: float = 20.0, duration: float = 1.0e-3,
+                settle: float = 0.3, reference: float = 0.2, window: float = 0.2,
+                rest: float = 0.05) -> dict:
+    """Stream of a vertical then a horizontal impact at constant ``rpm``.
+
+    ``peak`` [N] and ``duration`` [s] of the half-sine; ``settle`` [s] before
+    the reference (unbalance transient), ``reference`` [s] without impact
+    (extended to two revolutions at low speed), ``window`` [s] after each
+    impact plus ``rest`` [s] of decay before the next one."""
+    dt = sim.dt
+    w = rpm * math.pi / 30
+    sim.omega = sim.omega_target = w
+    pulse = half_sine(peak, duration, dt)
+    if w > 0:
+        reference = max(reference, 2 * 2 * math.pi / w)
+    n_settle, n_ref = int(round(settle / dt)), int(round(reference / dt))
+    n_win = int(round((window + rest) / dt))
+    n = n_ref + 2 * n_win
+    force = np.zeros((n, 2))
+    force[n_ref:n_ref + len(pulse), 0] = pulse
+    force[n_ref + n_win:n_ref + n_win + len(pulse), 1] = pulse
+    u = np.zeros(2)
+    for _ in range(n_settle):
+        sim.step(u)
+    y, angle, omega, journal = (np.empty((n, 2)), np.empty(n), np.empty(n), np.full((n, 2), np.nan))
+    has_journal = hasattr(sim.plant, "i_journal")
+    for k in range(n):
+        m = sim.measurement()
+        y[k] = m["x"], m["y"]
+        angle[k], omega[k] = m["angle"], m["omega"]
+        if has_journal:
+            journal[k] = sim.plant.z[sim.plant.i_journal]
+        sim.step(u, force[k])
+    return {"y": y, "angle": angle, "omega": omega, "force": force, "dt": dt, "rpm": rpm,
+            "journal": journal if has_journal else None, "onsets": [n_ref, n_ref + n_win],
+            "peak": peak, "duration": duration, "touchdown": sim.touchdown}
+
+
+def plant_modes(sim, rpm: float, n_modes: int = 4):
+    """Modes of the FE plant at ``rpm`` (must be a grid speed of the plant) with the
+    plant's bearing coefficients there (``rotor.modal`` with ``with_gas_bearing``)."""
+    from agb_plant_sim.rotor.modal import modal
+    from agb_plant_sim.rotor.rig import with_gas_bearing
+
+    p = sim.plant
+    if not hasattr(p, "speeds_rpm"):
+        raise ValueError("plant_modes needs the fe_linear plant")
+    i = int(np.argmin(np.abs(p.speeds_rpm - rpm)))
+    if abs(p.speeds_rpm[i] - rpm) > 1e-9:
+        raise ValueError(f"{rpm} rpm is not on the plant's speed grid {p.speeds_rpm.tolist()}")
+    return modal(p.model, rpm * math.pi / 30, bearings=with_gas_bearing(p.model, p.K[i], p.D[i]),
+                 n_modes=n_modes, iterate=False)
