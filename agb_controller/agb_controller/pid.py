@@ -23,7 +23,7 @@ from agb_plant_sim.params import Params, load
 
 __all__ = ["PController", "PIDController", "build_controller", "MODES"]
 
-MODES = ("off", "p", "pid")
+MODES = ("off", "p", "pid", "lqr")
 
 
 class _Base:
@@ -99,4 +99,7 @@ def build_controller(mode: str, params: Params | None = None):
     if mode == "pid":
         return PIDController(p.floats("pid.kp", 2), p.floats("pid.ki", 2), p.floats("pid.kd", 2),
                              p.float("pid.derivative_cutoff", positive=True), ts, lim)
+    if mode == "lqr":
+        from agb_controller.lqr import StateFeedbackController, design_from_params
+        return StateFeedbackController(design_from_params(p), p.floats("reference", 2), ts, lim)
     raise ValueError(f"unknown controller mode {mode!r}; available: {', '.join(MODES)}")

@@ -33,3 +33,37 @@ pid:
   ki: [-7.0e2, -7.0e2]    # [V/(m s)] J4 eq. 20: KiX = KiY, as printed
   kd: [10.0, 20.0]        # [V s/m] J4 eq. 20: KdX, KdY, as printed
   derivative_cutoff: 10000.0  # [Hz] filter on the derivative, same N as J3 (J4 is silent; assumed)
+
+lqr:
+  # State feedback with integral action and observer (J4 eqs. 21-29,
+  # agb_controller/lqr.py; design model: agb_controller/design_model.py).
+  # Designed ONCE at the operating point below and applied at all speeds (J4 sec. 4).
+  # The operating point's injection pressure and bias voltage are the simulated
+  # plant's: plant.yaml fe_linear.bearing_overrides over bearing.yaml (J4: 4 bar,
+  # u0 = 5 V on all four piezos), so the design matches the plant.
+  design_speed_rpm: 8000.0  # [rpm] J4 sec. 3.1: "between the two critical speeds"
+  plant_overrides: []       # KEY=VALUE overrides of plant.yaml for the design model only (default: none)
+  n_states: 8               # [-] J4: pseudo-modal reduction keeping the first 8 eigenvalues (4 complex pairs)
+  # J4 eq. 28 diagonal, on [eta1..eta4, deta1..deta4, zi_x, zi_y] (agb's reading: the
+  # first two entries weigh the disc displacements of the first two modes, backward
+  # and forward; the last two the error integrals)
+  r1: [3900.0, 2500.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 25.0, 25.0]
+  r2: [1.0, 1.0]            # J4 eq. 29: R2 = I2 (on u [V])
+  # [m] unit of the states R1 weighs (Q = R1 / state_unit^2). J4 prints bare numbers
+  # and does not state its state units. On SI states (1 m) the weights do nothing
+  # (first-mode damping 0.066 -> 0.066); 1 mm gives x1.7; 0.1 mm (chosen) gives
+  # first/second-mode damping x5.9 / x16 (J4: "more than six times"), |K| ~ 7e5 V/m
+  # (the size of J4's PID gains), the regulator's fastest pole |Re s| ~ 610 1/s,
+  # about 9x slower than the slowest observer pole (J4: "at least 10 times").
+  # Smaller units stiffen the modes and crowd the observer (20 um: x1 on mode 1).
+  state_unit: 1.0e-4
+  # z-plane observer poles, J4 sec. 3.1.2 (Ts = 0.2 ms: s = ln(z)/Ts = -5,250 ... -5,970 1/s)
+  observer_poles: [0.304, 0.303, 0.305, 0.306, 0.31, 0.33, 0.34, 0.35]
+  # [-] s-plane scaling of observer_poles actually placed: z = observer_poles ** observer_speed
+  # (1.0 = J4 as printed). agb deviates: with J4's poles (observer bandwidth ~950 Hz) the
+  # reduced observer spills over into the FE model's flexible modes that have almost no
+  # damping (1.6 kHz, zeta ~ 1e-5: no structural damping in rotor.yaml; 2.4 kHz, zeta ~ 2e-3):
+  # the full 144-state closed loop is UNSTABLE at every speed (Re s up to +86 1/s; at
+  # 0.5: +0.1 1/s at 3,000 rpm). 0.3 places them at z = 0.70 ... 0.73 (s = -1,790 ... -1,575
+  # 1/s, still 2.6x faster than the regulator) and the full loop is stable over 0-12,000 rpm.
+  observer_speed: 0.3

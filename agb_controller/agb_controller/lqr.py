@@ -1,0 +1,219 @@
+"""Discrete state feedback with integral action and observer (J4 eqs. 21-29).
+
+Design (once, at the design speed, J4: 8,000 rpm; applied at all speeds):
+
+* plant: the reduced, ZOH-discretised design model x(k+1) = F x(k) + G u(k),
+  y(k) = C x(k) of :mod:`agb_controller.design_model` (8 states
+  [η1..η4, η̇1..η̇4], SI: η in m, η̇ in m/s);
+* integral of the output error (J4 eq. 23, read with the accumulator that
+  eq. 27's second block row [-C, I, 0] implies):
+  zi(k+1) = zi(k) + r - C x(k)  (agb: e = r - y, so zi(k+1) = zi(k) + e(k));
+* augmented plant [x; zi](k+1) = [[F, 0], [-C, I]] [x; zi] + [G; 0] u,
+  gain from ``control.dlqr`` with Q = R1 / s² and R = R2 (eqs. 28-29),
+  ``Ka = [K, -Ki]`` so that u = -Ka [x; zi] = -K x + Ki zi (eq. 25/29: the
+  sign of the printed law, consistent with e = r - y);
+* R1's ordering (reading of the mangled eq. 28): R1 = diag(3900, 2500,
+  0 x 6, 25, 25) on [η1, η2, η3, η4, η̇1..η̇4, zi_x, zi_y]: the first two
+  entries weigh the displacements of the first two modes (backward and
+  forward: "a more damped response of the first two critical speeds"), the
+  last two the integrals ("less important, smaller values");
+* the scale s (``lqr.state_unit``, m): J4 gives R1 as bare numbers and does
+  not say in what units its states were. On SI states (s = 1 m) the weights
+  3900 m⁻² against 1 V⁻² are negligible (the regulator leaves the poles
+  where they are). agb reads the weights on states in units of s = 0.1 mm
+  (config/controller.yaml explains the choice);
+* observer (eq. 24, predictor form): x̂(k+1) = F x̂ + G u + L (y - C x̂),
+  L by pole placement (``scipy.signal.place_poles`` on (Fᵀ, Cᵀ)) at the
+  z-plane poles [0.304 0.303 0.305 0.306 0.31 0.33 0.34 0.35].
+
+:class:`StateFeedbackController` runs the law with the PID classes'
+interface: ``update(e) -> u``, ``reset()``, ``saturated``, output clamp
+±limit. The observer needs u and y: it keeps the last APPLIED (clamped) u,
+and rebuilds y = r - e from the reference it was given (controller.yaml
+``reference``, the same one controller_node subtracts).
+"""
+from __future__ import annotations
+
+import math
+import warnings
+from dataclasses import dataclass
+
+import numpy as np
+
+from agb_controller.design_model import DesignModel, design_model, modal_frequencies
+from agb_plant_sim.params import Params, load
+
+__all__ = ["LQRDesign", "design_lqr", "design_from_params", "StateFeedbackController",
+           "augmented", "closed_loop_matrix", "full_closed_loop_matrix", "discrete_to_continuous",
+           "J4_R1", "J4_OBSERVER_POLES"]
+
+#: J4 eq. 28 diagonal and the observer poles of sec. 3.1.2
+J4_R1 = (3900.0, 2500.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 25.0, 25.0)
+J4_OBSERVER_POLES = (0.304, 0.303, 0.305, 0.306, 0.31, 0.33, 0.34, 0.35)
+
+
+@dataclass
+class LQRDesign:
+    dm: DesignModel
+    K: np.ndarray          # (2, n) V/m, V s/m on the reduced states
+    Ki: np.ndarray         # (2, 2) V/m (per sample of accumulated error)
+    L: np.ndarray          # (n, 2) observer gain
+    Q: np.ndarray          # weights actually used (SI states)
+    R: np.ndarray
+    S: np.ndarray          # Riccati solution
+    reg_poles: np.ndarray  # eigenvalues of the augmented regulator (z-plane)
+    obs_poles: np.ndarray  # eigenvalues of F - L C (z-plane)
+    state_unit: float
+    observer_speed: float = 1.0
+
+
+def augmented(F, G, C):
+    """(Fa, Ga) of the plant augmented with the error integrals."""
+    n, m = F.shape[0], G.shape[1]
+    p = C.shape[0]
+    Fa = np.block([[F, np.zeros((n, p))], [-C, np.eye(p)]])
+    Ga = np.vstack([G, np.zeros((p, m))])
+    return Fa, Ga
+
+
+def design_lqr(dm: DesignModel, R1=J4_R1, R2=(1.0, 1.0), observer_poles=J4_OBSERVER_POLES,
+               state_unit: float = 1e-4, observer_speed: float = 1.0) -> LQRDesign:
+    import control
+    from scipy.signal import place_poles
+
+    n = dm.F.shape[0]
+    R1 = np.asarray(R1, float)
+    R1 = np.diag(R1) if R1.ndim == 1 else R1
+    R2 = np.asarray(R2, float)
+    R2 = np.diag(R2) if R2.ndim == 1 else R2
+    if R1.shape != (n + 2, n + 2):
+        raise ValueError(f"R1 must be {n + 2}x{n + 2} for {n} reduced states, got {R1.shape}")
+    if R2.shape != (2, 2):
+        raise ValueError(f"R2 must be 2x2, got {R2.shape}")
+    poles = np.asarray(observer_poles, complex if np.iscomplexobj(observer_poles) else float)
+    if poles.shape != (n,) or np.any(np.abs(poles) >= 1) or np.any(np.abs(poles) <= 0):
+        raise ValueError(f"need {n} observer poles inside the unit circle, got {list(observer_poles)}")
+    if not observer_speed > 0:
+        raise ValueError(f"observer_speed must be > 0, got {observer_speed}")
+    # s-plane scaling of the poles: s -> observer_speed * s, i.e. z -> z**observer_speed
+    poles = poles ** observer_speed
+    Fa, Ga = augmented(dm.F, dm.G, dm.Cr)
+    Q = R1 / state_unit ** 2
+    Ka, S, E = control.dlqr(Fa, Ga, Q, R2)
+    Ka = np.asarray(Ka)
+    K, Ki = Ka[:, :n], -Ka[:, n:]
+    with warnings.catch_warnings():
+        # YT's robustness iteration may stop early ("convergence was not reached"):
+        # the poles are still placed; checked below
+        warnings.simplefilter("ignore", UserWarning)
+        L = place_poles(dm.F.T, dm.Cr.T, poles).gain_matrix.T
+    placed = np.sort_complex(np.linalg.eigvals(dm.F - L @ dm.Cr))
+    if np.max(np.abs(placed - np.sort_complex(poles.astype(complex)))) > 1e-3:
+        raise RuntimeError(f"observer pole placement failed: wanted {poles}, got {placed}")
+    return LQRDesign(dm, K, Ki, L, Q, R2, np.asarray(S), np.asarray(E),
+                     np.linalg.eigvals(dm.F - L @ dm.Cr), state_unit, observer_speed)
+
+
+_DESIGNS: dict[str, LQRDesign] = {}
+
+
+def design_from_params(p: Params | None = None) -> LQRDesign:
+    """The design of ``controller.yaml`` (``lqr`` section, ``sample_time``),
+    memoised in-process on the parameter digests (about 0.4 s the first time,
+    mostly the cached bearing table and one 144x144 eigen-decomposition)."""
+    p = p if p is not None else load("controller")
+    s = p.section("lqr")
+    ts = p.float("sample_time", positive=True)
+    ov = s.get_any("plant_overrides", []) or []
+    if not isinstance(ov, list) or not all(isinstance(x, str) for x in ov):
+        from agb_plant_sim.params import ParamError
+        raise ParamError(p.source, "lqr.plant_overrides", f"expected a list of KEY=VALUE strings, got {ov!r}")
+    plant = load("plant", ov)
+    key = "|".join([s.digest(), plant.digest(), repr(ts)])
+    if key not in _DESIGNS:
+        n_modes = s.int("n_states", lo=2) // 2
+        if 2 * n_modes != s.int("n_states"):
+            from agb_plant_sim.params import ParamError
+            raise ParamError(p.source, "lqr.n_states", "must be even (complex pairs)")
+        dm = design_model(s.float("design_speed_rpm", nonnegative=True), ts, n_modes, plant)
+        _DESIGNS[key] = design_lqr(dm, s.floats("r1", 2 * n_modes + 2), s.floats("r2", 2),
+                                   s.floats("observer_poles", 2 * n_modes),
+                                   state_unit=s.float("state_unit", positive=True),
+                                   observer_speed=s.float("observer_speed", 1.0, positive=True))
+    return _DESIGNS[key]
+
+
+def closed_loop_matrix(d: LQRDesign):
+    """J4 eq. 27 on the reduced model: h = [x, zi, x - x̂] (r = 0)."""
+    F, G, C = d.dm.F, d.dm.G, d.dm.Cr
+    n = F.shape[0]
+    Z = np.zeros
+    return np.block([[F - G @ d.K, G @ d.Ki, G @ d.K],
+                     [-C, np.eye(2), Z((2, n))],
+                     [Z((n, n)), Z((n, 2)), F - d.L @ C]])
+
+
+def full_closed_loop_matrix(d: LQRDesign, Fd, Gd, Cd):
+    """Any discrete plant (Fd, Gd, Cd) (e.g. the full 144-state model at
+    another speed) with the reduced observer and integral: states
+    [z, zi, x̂] (no saturation)."""
+    F, G, C = d.dm.F, d.dm.G, d.dm.Cr
+    N, n = Fd.shape[0], F.shape[0]
+    Z = np.zeros
+    return np.block([[Fd, Gd @ d.Ki, -Gd @ d.K],
+                     [-Cd, np.eye(2), Z((2, n))],
+                     [d.L @ Cd, G @ d.Ki, F - G @ d.K - d.L @ C]])
+
+
+def discrete_to_continuous(zs, ts: float) -> np.ndarray:
+    """s = ln(z)/Ts (principal branch)."""
+    return np.log(np.asarray(zs, complex)) / ts
+
+
+class StateFeedbackController:
+    """u = -K x̂ + Ki zi with the predictor observer (J4 eqs. 23-25).
+
+    ``update(e)``, e = r - y [m]: returns the clamped command u(k) computed
+    from x̂(k), zi(k) (which use measurements up to k-1, as eq. 24), then
+    advances x̂ with the applied u(k) and y(k) = r - e(k), and zi with e(k).
+    Anti-windup: the integral is held while a saturated channel's integral
+    action would deepen the saturation (as the PID's conditional
+    integration); the observer always sees the applied (clamped) u.
+    """
+
+    def __init__(self, design: LQRDesign, reference=(0.0, 0.0), ts: float | None = None,
+                 limit: float = 5.0):
+        self.d = design
+        self.ts = design.dm.ts if ts is None else ts
+        if not math.isclose(self.ts, design.dm.ts, rel_tol=1e-12):
+            raise ValueError(f"design sample time {design.dm.ts} differs from {self.ts}")
+        self.limit = limit
+        self.r = np.asarray(reference, float).reshape(2)
+        self.F, self.G, self.C = design.dm.F, design.dm.G, design.dm.Cr
+        self.K, self.Ki, self.L = design.K, design.Ki, design.L
+        self.reset()
+
+    def reset(self):
+        self.xh = np.zeros(self.F.shape[0])
+        self.zi = np.zeros(2)
+        self.u = np.zeros(2)
+        self.saturated = np.zeros(2, bool)
+
+    def update(self, e) -> np.ndarray:
+        e = np.asarray(e, float)
+        y = self.r - e
+        raw = -self.K @ self.xh + self.Ki @ self.zi
+        self.saturated = np.abs(raw) > self.limit
+        u = np.clip(raw, -self.limit, self.limit)
+        self.xh = self.F @ self.xh + self.G @ u + self.L @ (y - self.C @ self.xh)
+        deeper = self.saturated & (np.sign(self.Ki @ e) == np.sign(raw))
+        if not np.any(deeper):
+            self.zi = self.zi + e
+        self.u = u
+        return u
+
+    # -- diagnostics -----------------------------------------------------
+    def modal_summary(self) -> dict:
+        lam = discrete_to_continuous(self.d.reg_poles, self.ts)
+        wn, z = modal_frequencies(lam)
+        return {"wn": wn, "zeta": z}
