@@ -1,0 +1,219 @@
+"""Grey-box identification (agb_identification, J2/J3): the 2-DOF prediction
+error fit, run-out / unbalance subtraction, and the identification of the FE
+plant's first pair of modes against its own modal analysis. Pure numpy/scipy."""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from agb_identification.experiment import half_sine, impact_test, plant_modes
+from agb_identification.grey_box import IdentificationError, ImpactRecord, identify, modes, simulate
+from agb_identification.pipeline import identify_stream
+from agb_identification.preprocess import amplitude_check, impact_window, subtract_reference
+
+DT = 2e-4                                    # the rig's 5 kHz (plant.yaml step.dt)
+# a rotor-like 2-DOF model: about 7 kg, 120 / 131 Hz, zeta 0.06, with gyroscopic
+# (skew) damping and cross-coupled stiffness, so C and K are not symmetric
+M_TRUE = np.array([[7.0, 0.3], [0.3, 6.5]])
+C_TRUE = np.array([[700.0, 60.0], [-40.0, 650.0]])
+K_TRUE = np.array([[4.0e6, 1.5e5], [-1.0e5, 4.4e6]])
+PULSE = half_sine(50.0, 1e-3, DT)            # 1 ms plastic-tip hammer (identification.yaml)
+
+
+def _records(M=M_TRUE, C=C_TRUE, K=K_TRUE, n=1000, pre=5):
+    recs = []
+    for d, name in ((0, "vertical"), (1, "horizontal")):
+        f = np.zeros((n, 2))
+        f[pre:pre + PULSE.size, d] = PULSE
+        recs.append(ImpactRecord(f, simulate(M, C, K, f, DT), name))
+    return recs
+
+
+def test_simulate_is_the_exact_zoh_recursion():
+    from agb_identification.grey_box import zoh
+    f = _records()[0].force
+    Ad, Bd = zoh(M_TRUE, C_TRUE, K_TRUE, DT)
+    z, y = np.zeros(4), []
+    for k in range(f.shape[0]):
+        y.append(z[:2].copy())
+        z = Ad @ z + Bd @ f[k]
+    # modal-coordinate filtering vs the state recursion: same arithmetic up to rounding
+    np.testing.assert_allclose(simulate(M_TRUE, C_TRUE, K_TRUE, f, DT), np.array(y),
+                               rtol=0, atol=1e-9 * np.abs(y).max())
+
+
+def test_exact_recovery_of_a_known_model():
+    """Noise-free impacts of a model inside the model class: the PEM minimum is the
+    true model (zero residual), and Gauss-Newton converges quadratically, so even with
+    J2/J3's 1 % step criterion the last step leaves an error far below 1e-3."""
+    res = identify(_records(), DT, omega=300.0)
+    assert res.converged
+    for est, true in ((res.M, M_TRUE), (res.C, C_TRUE), (res.K, K_TRUE)):
+        # every entry, cross terms included, within 1e-3 of its own value (the brief)
+        np.testing.assert_allclose(est, true, rtol=1e-3)
+    _, fn, zeta, ratio, labels = modes(M_TRUE, C_TRUE, K_TRUE, 300.0)
+    np.testing.assert_allclose(res.freq_hz, fn, rtol=1e-6)
+    np.testing.assert_allclose(res.zeta, zeta, rtol=1e-4)
+    assert res.whirl == labels == ["backward", "forward"]
+    assert res.fit_quality > 99.99
+    assert res.iterations <= 10
+
+
+def test_initial_guess_is_decoupled_peak_picking():
+    res = identify(_records(), DT)
+    M0, C0, K0 = (res.initial[k] for k in "MCK")
+    for A in (M0, C0, K0):
+        assert A[0, 1] == A[1, 0] == 0.0                    # cross terms zero (J2/J3)
+    info = res.initial["modes"]
+    # peak of |H| on a zero-padded FFT: within the resolution / coupling shift of 1 %
+    fx = info["x"]["freq_hz"]
+    assert fx == pytest.approx(res.freq_hz[0], rel=0.01)
+    assert res.whirl == ["", ""]                            # omega = 0: no whirl direction
+
+
+def test_noise_robustness():
+    """Probe noise of 2 % of the peak response (0.1 um on 5 um, an eddy-current probe
+    with a few tens of nm of noise is better than this). Over three seeds fn is found
+    within 0.1 % and zeta within 3 % (observed); the 1 % / 10 % tolerances leave a
+    factor of 3-10 on the observed scatter, and are the accuracies J2 needs (its
+    theory-experiment agreement is 5 % in frequency)."""
+    rng = np.random.default_rng(7)
+    _, fn, zeta, _, _ = modes(M_TRUE, C_TRUE, K_TRUE)
+    clean = _records()
+    sigma = 0.02 * max(np.abs(r.response).max() for r in clean)
+    for _ in range(3):
+        noisy = [ImpactRecord(r.force, r.response + rng.normal(0, sigma, r.response.shape), r.label)
+                 for r in clean]
+        res = identify(noisy, DT, omega=300.0)
+        np.testing.assert_allclose(res.freq_hz, fn, rtol=0.01)
+        np.testing.assert_allclose(res.zeta, zeta, rtol=0.10)
+
+
+def test_symmetric_mass_option_and_bad_input():
+    # with a symmetric M the 11-parameter model holds the true one: same recovery
+    res = identify(_records(), DT, symmetric_mass=True)
+    np.testing.assert_allclose(res.M, M_TRUE, rtol=1e-3)
+    with pytest.raises(IdentificationError, match="no horizontal impact"):
+        identify(_records()[:1], DT)
+    with pytest.raises(IdentificationError, match="no impact records"):
+        identify([], DT)
+    r = _records()[0]
+    with pytest.raises(IdentificationError, match="non-finite"):
+        ImpactRecord(r.force, np.full_like(r.response, np.nan))
+    with pytest.raises(IdentificationError, match="no force"):
+        identify([ImpactRecord(0 * r.force, r.response), r], DT)
+
+
+# -- pre-processing --------------------------------------------------------------------
+
+def _runout(angle):
+    """Synthetic disc run-out (1X and 2X surface errors) plus the 1X unbalance
+    response, [m], as functions of the encoder angle."""
+    x = 3e-6 * np.cos(angle + 0.4) + 1e-6 * np.cos(2 * angle - 1.0) + 2e-6 * np.cos(angle - 0.9)
+    y = 3e-6 * np.sin(angle + 0.4) + 0.8e-6 * np.sin(2 * angle + 0.3) + 2e-6 * np.sin(angle - 0.9)
+    return np.column_stack([x, y])
+
+
+def test_runout_and_unbalance_subtraction_on_encoder_angle():
+    w = 3000 * math.pi / 30
+    n_ref, n_imp = 300, 1100                 # reference 60 ms (3 revs) shorter than the impact record
+    a_ref = (0.7 + w * DT * np.arange(n_ref)) % (2 * math.pi)       # different starting angles
+    a_imp = (4.1 + w * DT * np.arange(n_imp)) % (2 * math.pi)
+    impact = simulate(M_TRUE, C_TRUE, K_TRUE, _records(n=n_imp)[0].force, DT)
+    out = subtract_reference(impact + _runout(a_imp), a_imp, _runout(a_ref), a_ref)
+    # linear interpolation of a harmonic of amplitude A at angle step d = w dt has
+    # an error <= A (h d)^2 / 8 for harmonic h: 1X and 2X here give < 2.2e-9 m
+    d = w * DT
+    bound = (5e-6 * d ** 2 + 1e-6 * (2 * d) ** 2) / 8 * 1.05
+    assert np.abs(out - impact).max() < bound
+    assert np.abs(_runout(a_imp)).max() > 1000 * bound      # the run-out itself is 1000x larger
+
+
+def test_reference_subtraction_at_standstill_and_errors():
+    ref = np.tile([1e-6, -2e-6], (50, 1))
+    out = subtract_reference(ref[:10] + 1e-7, np.zeros(10), ref, np.zeros(50))
+    np.testing.assert_allclose(out, 1e-7, rtol=1e-9)
+    a = np.linspace(0, 1.0, 20)                               # less than one revolution
+    with pytest.raises(IdentificationError, match="revolution"):
+        subtract_reference(np.zeros((20, 2)), a, np.zeros((20, 2)), a)
+    with pytest.raises(IdentificationError, match="empty"):
+        subtract_reference(np.zeros((5, 2)), np.zeros(5), np.zeros((0, 2)), np.zeros(0))
+
+
+def test_amplitude_check_and_window():
+    assert amplitude_check(np.array([[3e-6, 0.0]]), 36e-6).ok
+    chk = amplitude_check(np.array([[8e-6, 8e-6]]), 36e-6)      # 11.3 um > 10.8 um
+    assert not chk.ok and "EXCEEDS" in chk.message
+    r = _records(n=400)[1]
+    w = impact_window(r.force, r.response, DT, window=0.02, pre=3)
+    assert w.force.shape[0] == 3 + 100 and w.direction == 1
+
+
+def test_stream_pipeline_at_speed_with_runout():
+    """The whole chain of the node on a synthetic stream: reference, then a vertical
+    and a horizontal impact on a turning rotor with run-out. After the subtraction
+    only interpolation error (< 3e-9 m, see above) is left, so the model is recovered
+    to 1e-4 in frequency and 1e-3 in damping."""
+    w = 3000 * math.pi / 30
+    n_ref, n_win = 300, 1000
+    n = n_ref + 2 * n_win
+    force = np.zeros((n, 2))
+    force[n_ref:n_ref + PULSE.size, 0] = PULSE
+    force[n_ref + n_win:n_ref + n_win + PULSE.size, 1] = PULSE
+    angle = (0.3 + w * DT * np.arange(n)) % (2 * math.pi)
+    y = simulate(M_TRUE, C_TRUE, K_TRUE, force, DT) + _runout(angle)
+    res = identify_stream(y, angle, np.full(n, w), force, DT, window=0.19, gap=36e-6)
+    _, fn, zeta, _, labels = modes(M_TRUE, C_TRUE, K_TRUE, w)
+    np.testing.assert_allclose(res.fit.freq_hz, fn, rtol=1e-4)
+    np.testing.assert_allclose(res.fit.zeta, zeta, rtol=1e-3)
+    assert res.fit.whirl == labels
+    assert all(c.ok for c in res.checks) and not res.warnings
+    with pytest.raises(IdentificationError, match="reference"):
+        identify_stream(y[n_ref - 10:], angle[n_ref - 10:], np.full(n - n_ref + 10, w),
+                        force[n_ref - 10:], DT)
+    omega = np.full(n, w)
+    omega[n_ref:] *= 1.05
+    with pytest.raises(IdentificationError, match="same speed"):
+        identify_stream(y, angle, omega, force, DT)
+
+
+# -- the FE plant ---------------------------------------------------------------------------
+
+@pytest.fixture(scope="module")
+def fe_sim():
+    from agb_plant_sim.params import load
+    from agb_plant_sim.plant import PlantSimulation
+    # ideal valves: with a zero command the valves add nothing to the open-loop
+    # dynamics, and the model builds faster
+    return PlantSimulation(load("plant", ["model=fe_linear", "fe_linear.valves=false"]))
+
+
+@pytest.mark.parametrize("rpm", [0.0, 3000.0])
+def test_fe_plant_first_pair_against_its_modal_analysis(fe_sim, rpm):
+    """Hammer test on the 144-state FE plant (unbalance on, run-out = 1X response
+    subtracted), 2-DOF fit, compared with rotor.modal at the same speed with the
+    plant's bearing coefficients. Observed: fn within 0.1 % (0 rpm 123.11/129.90 Hz
+    vs 123.01/129.82; 3,000 rpm 123.37/130.00 vs 123.27/129.92), zeta within 1 %
+    (0.0610/0.0538 vs 0.0605/0.0536; 0.0613/0.0509 vs 0.0613/0.0507), fit 98.8 %.
+    The 2-DOF model only condenses the FE model: the second pair (270-278 Hz)
+    and the flexible modes are in the measured response at the 1 % level and
+    pull the fitted pair slightly. Tolerances 0.5 % (fn) and 5 % (zeta), 5x the
+    observed and well inside J2's 5 % theory-experiment agreement."""
+    s = impact_test(fe_sim, rpm, peak=20.0, duration=1e-3, settle=0.3, reference=0.1, window=0.2,
+                    rest=0.05)
+    res = identify_stream(s["y"], s["angle"], s["omega"], s["force"], s["dt"], window=0.2,
+                          gap=fe_sim.clearance)
+    fe = plant_modes(fe_sim, rpm)
+    np.testing.assert_allclose(res.fit.freq_hz, fe.freq_hz[:2], rtol=5e-3)
+    np.testing.assert_allclose(res.fit.zeta, fe.zeta[:2], rtol=0.05)
+    assert res.fit.fit_quality > 95.0                # observed 98.8 %
+    assert all(c.ok for c in res.checks)             # under 30 % of the gap
+    if rpm == 0:
+        assert res.fit.whirl == ["", ""] and fe.direction[:2] == ["L", "L"]
+    else:
+        assert res.fit.whirl == ["backward", "forward"] and fe.direction[:2] == ["B", "F"]
+        # disc whirl ratios of the identified shapes vs the FE whole-rotor ratios (-0.22,
+        # 0.25; observed -0.22, 0.24): the first pair whirls alike along the rotor
+        np.testing.assert_allclose(res.fit.whirl_ratio, fe.whirl[:2], atol=0.05)
