@@ -11,7 +11,10 @@ Prediction error method, output-error form (Ljung; J2 Fig. 14): the model is
 simulated *exactly* at the sample time Ts by the zero-order hold of the
 measured force (matrix exponential of the augmented 6x6 matrix; the force is
 taken constant over each sample, which is also how the simulated rig applies
-it), from rest, and the residual ``y_measured - y_model`` of all records and
+it), from an initial state fitted per record (it enters linearly and is
+solved by linear least squares at every parameter vector: variable
+projection; it absorbs residual vibration from an earlier impact), and the
+residual ``y_measured - y_model`` of all records and
 both channels is minimised by ``scipy.optimize.least_squares`` (trust-region
 reflective, 2-point Jacobian). Each record's residual is divided by the RMS of
 its measured response, so the vertical and the horizontal impact weigh the same.
@@ -114,29 +117,50 @@ def zoh(M, C, K, dt):
     return phi[:4, :4], phi[:4, 4:]
 
 
-def simulate(M, C, K, force, dt) -> np.ndarray:
-    """Disc response ``(N, 2)`` from rest to the force ``(N, 2)`` held over each
-    sample: ``z[k+1] = Ad z[k] + Bd f[k]``, ``y[k] = z[k][:2]``, ``z[0] = 0``.
+def simulate(M, C, K, force, dt, z0=None) -> np.ndarray:
+    """Disc response ``(N, 2)`` to the force ``(N, 2)`` held over each sample:
+    ``z[k+1] = Ad z[k] + Bd f[k]``, ``y[k] = z[k][:2]``, from ``z[0] = z0``
+    (default rest).
 
     Run in modal coordinates (diagonalised Ad, one complex first-order filter
     per eigenvalue, ``scipy.signal.lfilter``): exact and fast; falls back to
     the state recursion when Ad is (nearly) defective."""
+    y, basis = _simulate(M, C, K, force, dt, z0 is not None)
+    return y if z0 is None else y + basis @ np.asarray(z0, float)
+
+
+def _simulate(M, C, K, force, dt, want_basis: bool):
+    """(forced response (N, 2), free-response basis (N, 2, 4) or None): column j of
+    the basis is the output from ``z[0] = e_j`` without force."""
     force = np.asarray(force, float)
+    n = force.shape[0]
     Ad, Bd = zoh(M, C, K, dt)
     mu, V = np.linalg.eig(Ad)
     if np.linalg.cond(V) < 1e8:
-        W = np.linalg.solve(V, Bd)                   # (4, 2)
-        u = force @ W.T                              # (N, 4) modal inputs
+        Vinv = np.linalg.inv(V)
+        u = force @ (Vinv @ Bd).T                    # (N, 4) modal inputs
         eta = np.empty_like(u)
         for j in range(4):
             eta[:, j] = lfilter([0.0, 1.0], [1.0, -mu[j]], u[:, j])
-        return np.real(eta @ V[:2].T)
+        y = np.real(eta @ V[:2].T)
+        basis = None
+        if want_basis:
+            powers = mu[None, :] ** np.arange(n)[:, None]            # (N, 4)
+            basis = np.real(np.einsum("im,km,mj->kij", V[:2], powers, Vinv))
+        return y, basis
     z = np.zeros(4)
-    y = np.empty((force.shape[0], 2))
-    for k in range(force.shape[0]):
+    y = np.empty((n, 2))
+    for k in range(n):
         y[k] = z[:2]
         z = Ad @ z + Bd @ force[k]
-    return y
+    basis = None
+    if want_basis:
+        basis = np.empty((n, 2, 4))
+        P = np.eye(4)
+        for k in range(n):
+            basis[k] = P[:2]
+            P = Ad @ P
+    return y, basis
 
 
 def nrmse_fit(y, yhat) -> float:
@@ -241,6 +265,7 @@ class GreyBoxResult:
     omega: float = 0.0
     seconds: float = 0.0
     simulated: list[np.ndarray] = field(default_factory=list)
+    initial_states: list = field(default_factory=list)   # fitted z0 = [q, q'] per record
 
     def table(self) -> list[dict]:
         return [{"mode": i + 1, "freq_hz": float(f), "zeta": float(z), "whirl": w,
@@ -278,11 +303,14 @@ class _Param:
 
 def identify(records, dt: float, omega: float = 0.0, *, tol: float = 0.01, max_iter: int = 200,
              symmetric_mass: bool = False, band=(20.0, 600.0), initial=None,
-             whirl_tol: float = 1e-3) -> GreyBoxResult:
+             whirl_tol: float = 1e-3, estimate_initial_state: bool = True) -> GreyBoxResult:
     """Fit the 2-DOF model to the impact ``records`` (list of :class:`ImpactRecord`,
     at least one vertical and one horizontal impact) sampled at ``dt`` [s], at
     spin speed ``omega`` [rad/s] (used only to label the whirl). ``initial``:
-    optional (M0, C0, K0) instead of the peak-picking guess."""
+    optional (M0, C0, K0) instead of the peak-picking guess.
+    ``estimate_initial_state``: fit each record's initial state too (as MATLAB
+    ``pem``'s default), so residual vibration of an earlier impact or a record cut
+    late does not bias the fit; False: from rest."""
     t0 = time.perf_counter()
     records = list(records or [])
     if not records:
@@ -305,25 +333,43 @@ def identify(records, dt: float, omega: float = 0.0, *, tol: float = 0.01, max_i
     x0 = par.pack(M0, C0, K0)
     scales = [max(float(np.sqrt(np.mean(r.response ** 2))), 1e-300) for r in records]
 
-    def residual(x):
+    def predict(x):
+        """Model outputs of all records at parameters x, and their initial states."""
         M, C, K = par.unpack(x)
-        out = []
-        for r, s in zip(records, scales):
-            yhat = simulate(M, C, K, r.force, dt)
-            out.append(((yhat - r.response) / s).ravel())
-        e = np.concatenate(out)
+        out, z0s = [], []
+        for r in records:
+            yhat, basis = _simulate(M, C, K, r.force, dt, estimate_initial_state)
+            z0 = None
+            if basis is not None:
+                # the initial state enters linearly: solved exactly for each record at
+                # each parameter vector (variable projection)
+                Phi = basis.reshape(-1, 4)
+                z0, *_ = np.linalg.lstsq(Phi, (r.response - yhat).ravel(), rcond=None)
+                yhat = yhat + (Phi @ z0).reshape(yhat.shape)
+            out.append(yhat)
+            z0s.append(z0)
+        return out, z0s
+
+    def residual(x):
+        with np.errstate(all="ignore"):
+            try:
+                yhats, _ = predict(x)
+            except (np.linalg.LinAlgError, ValueError):
+                return np.full(n_res, 1e6)
+        e = np.concatenate([((yh - r.response) / s).ravel() for yh, r, s in zip(yhats, records, scales)])
         if not np.all(np.isfinite(e)):
             return np.full(e.shape, 1e6)
         return e
+
+    n_res = sum(r.response.size for r in records)
 
     sol = least_squares(residual, x0, method="trf", xtol=tol, ftol=tol ** 2, gtol=1e-12,
                         max_nfev=max_iter * (len(x0) + 1))
     M, C, K = par.unpack(sol.x)
     lam, fn, zeta, ratio, labels = modes(M, C, K, omega, whirl_tol)
-    sims, fits, overall = [], [], []
-    for r in records:
-        yhat = simulate(M, C, K, r.force, dt)
-        sims.append(yhat)
+    sims, z0s = predict(sol.x)
+    fits, overall = [], []
+    for r, yhat in zip(records, sims):
         # a channel without response (the cross channel at standstill of a decoupled
         # rotor) has no meaningful normalised fit: nan when it carries < 1e-4 of the
         # record's energy (1 % in amplitude)
@@ -338,4 +384,5 @@ def identify(records, dt: float, omega: float = 0.0, *, tol: float = 0.01, max_i
         fit_percent=fits, fit_quality=float(np.mean(overall)),
         iterations=int(sol.njev or 0), nfev=int(sol.nfev), converged=bool(sol.status > 0),
         message=str(sol.message), initial={"M": M0, "C": C0, "K": K0, "modes": info},
-        omega=float(omega), seconds=time.perf_counter() - t0, simulated=sims)
+        omega=float(omega), seconds=time.perf_counter() - t0, simulated=sims,
+        initial_states=[None if z is None else np.asarray(z) for z in z0s])

@@ -39,8 +39,9 @@ from agb_identification.pipeline import identify_stream
 from agb_plant_sim.params import load
 from agb_plant_sim.ros_common import load_node_params, run_node, stamp
 
-#: as plant_node's loop QoS: reliable, keep-last-100
-LOOP_QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST)
+#: reliable, keep-last-5000 (1 s at 5 kHz): the identifier is a recorder, not in the
+#: loop; the middleware queues samples while the executor is busy (e.g. in a fit)
+RECORD_QOS = QoSProfile(depth=5000, reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST)
 
 
 class IdentifierNode(Node):
@@ -65,9 +66,9 @@ class IdentifierNode(Node):
         self.rejected = 0
         self.last_estimate: ModalEstimate | None = None
         self.pub = self.create_publisher(ModalEstimate, "modal_estimate", 10)
-        self.create_subscription(DiscDisplacement, "displacement", self._on_disp, LOOP_QOS)
-        self.create_subscription(RotorSpeed, "speed", self._on_speed, LOOP_QOS)
-        self.create_subscription(ImpactForce, "impact_force", self._on_force, LOOP_QOS)
+        self.create_subscription(DiscDisplacement, "displacement", self._on_disp, RECORD_QOS)
+        self.create_subscription(RotorSpeed, "speed", self._on_speed, RECORD_QOS)
+        self.create_subscription(ImpactForce, "impact_force", self._on_force, RECORD_QOS)
         self.create_service(RunIdentification, "run_identification", self._on_run)
 
     # -- recording -----------------------------------------------------------

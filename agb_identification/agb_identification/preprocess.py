@@ -15,8 +15,7 @@
   than 30 % of the bearing gap").
 * :func:`impact_window`: the samples from a short pre-trigger before the
   impact (the force first exceeds ``threshold`` of its peak) to ``window``
-  seconds after it, as an :class:`~agb_identification.grey_box.ImpactRecord`
-  from rest.
+  seconds after it, as an :class:`~agb_identification.grey_box.ImpactRecord`.
 """
 from __future__ import annotations
 
@@ -108,9 +107,8 @@ def impact_onsets(force, threshold: float = 0.05, min_gap: int = 1):
 def impact_window(force, response, dt: float, window: float, *, onset: int | None = None,
                   pre: int = 5, threshold: float = 0.05, label: str = "") -> ImpactRecord:
     """The impact record from ``pre`` samples before the impact to ``window``
-    seconds after it. The response is shifted by its mean over the pre-trigger
-    samples so that the record starts from rest (a residual offset of the
-    run-out subtraction would otherwise be fitted as a static force)."""
+    seconds after it (rectangular window; the fit estimates the initial state,
+    so residual motion at the window start is allowed)."""
     force = np.asarray(force, float)
     response = np.asarray(response, float)
     if onset is None:
@@ -123,7 +121,4 @@ def impact_window(force, response, dt: float, window: float, *, onset: int | Non
     k1 = min(force.shape[0], onset + n)
     if k1 - k0 < 8:
         raise IdentificationError(f"record {label!r}: only {k1 - k0} samples after the impact")
-    y = response[k0:k1].copy()
-    if onset - k0 > 0:
-        y -= response[k0:onset].mean(axis=0)
-    return ImpactRecord(force[k0:k1], y, label)
+    return ImpactRecord(force[k0:k1], response[k0:k1].copy(), label)
