@@ -1,0 +1,194 @@
+"""State feedback with observer and integral action (J4 eqs. 21-29): the
+design model's reduction, the LQR/observer design, closed-loop stability on
+the full FE model, J4's root-locus trends, and a short run-up through the
+critical speeds with the core plant (no ROS)."""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from scipy.linalg import solve_discrete_are
+from scipy.optimize import linear_sum_assignment
+
+from agb_controller.design_model import full_model, modal_frequencies, reduction_check, zoh
+from agb_controller.lqr import (StateFeedbackController, augmented, closed_loop_matrix,
+                                design_from_params, discrete_to_continuous,
+                                full_closed_loop_matrix)
+from agb_controller.pid import MODES, build_controller
+from agb_controller.root_locus import first_modes, pd_matrix, root_locus
+from agb_plant_sim.params import load
+
+
+@pytest.fixture(scope="module")
+def design():
+    return design_from_params(load("controller"))
+
+
+def _match(a, b):
+    """max |a_i - b_perm(i)| over the best one-to-one pairing."""
+    cost = np.abs(np.asarray(a)[:, None] - np.asarray(b)[None, :])
+    r, c = linear_sum_assignment(cost)
+    return cost[r, c].max()
+
+
+def test_reduced_model_keeps_the_first_modes_and_the_response(design):
+    dm = design.dm
+    chk = reduction_check(dm, freqs_hz=np.linspace(100.0, 160.0, 61))
+    # modal truncation: the kept eigenvalues ARE the full model's; only
+    # round-off of two eigen-decompositions of a 144x144 matrix separates them
+    assert chk["lam_reduced"] == pytest.approx(chk["lam_full"], rel=1e-8)
+    # and the real companion-form blocks keep them (to round-off of |λ|² ~ 3e6)
+    assert _match(np.linalg.eigvals(dm.Ar), np.concatenate([dm.lam, dm.lam.conj()])) < 1e-8 * abs(dm.lam).max()
+    # 100-160 Hz around the first pair (124, 131 Hz): what the truncation drops is
+    # the dropped modes' (>= 920 Hz) residual flexibility, ~0.5 % of the static
+    # gain (measured: DC 0.47 %, max 0.3 % in this band); 2 % leaves room
+    # for other operating points, and is far below the 2x differences between
+    # resonant and off-resonant response
+    assert chk["rel_error"].max() < 0.02
+    assert chk["dc_rel_error"] < 0.02
+
+
+def test_dlqr_gain_solves_the_discrete_riccati_equation(design):
+    Fa, Ga = augmented(design.dm.F, design.dm.G, design.dm.Cr)
+    Q, R = design.Q, design.R
+    S = solve_discrete_are(Fa, Ga, Q, R)
+    Ka = np.linalg.solve(R + Ga.T @ S @ Ga, Ga.T @ S @ Fa)
+    # two Riccati solvers (SLICOT via python-control, scipy's): agreement to
+    # ~1e-6 relative is round-off for a Q spanning 11 decades (3.9e11 ... 0)
+    assert np.linalg.norm(design.S - S) / np.linalg.norm(S) < 1e-6
+    assert np.hstack([design.K, -design.Ki]) == pytest.approx(Ka, rel=1e-5, abs=1e-6 * np.abs(Ka).max())
+
+
+def test_separation_principle_on_the_reduced_model(design):
+    ev = np.linalg.eigvals(closed_loop_matrix(design))
+    assert np.abs(ev).max() < 1.0
+    union = np.concatenate([design.reg_poles, design.obs_poles])
+    # block-triangular eq. 27: exactly the union; eigenvalues of nearly
+    # coincident observer poles (0.70 ... 0.73, spaced 1e-3) are sensitive, hence 1e-5
+    assert _match(ev, union) < 1e-5
+    assert _match(design.obs_poles, np.asarray(load("controller").floats("lqr.observer_poles")) **
+                  design.observer_speed) < 1e-3
+
+
+@pytest.fixture(scope="module")
+def full_spectra(design):
+    """Eigenvalues of the full 144-state closed loop (plant + reduced observer +
+    integral) and of the open loop at each 1,000 rpm of 0-12,000 rpm."""
+    out = {}
+    for rpm in np.arange(0.0, 12001.0, 1000.0):
+        fm = full_model(rpm)
+        Fd, Gd = zoh(fm.A, fm.B, design.dm.ts)
+        out[rpm] = (np.linalg.eigvals(full_closed_loop_matrix(design, Fd, Gd, fm.C)),
+                    np.linalg.eigvals(Fd))
+    return out
+
+
+def test_full_model_closed_loop_is_stable_over_speed(full_spectra):
+    """Designed at 8,000 rpm, applied 0-12,000 rpm (J4 sec. 4). The FE model has
+    flexible modes with no damping at all (no structural damping in
+    rotor.yaml, a rigid ball bearing): open-loop |z| = 1 to round-off
+    (|z| - 1 ~ ±1e-12). The controller cannot move them (neither
+    controllable from the film nor observable at the disc), so the test is:
+    every closed-loop pole is inside the unit circle by more than 1e-9 (s
+    more negative than -5e-6 1/s), unless it is such an untouched open-loop
+    pole (equal to one within 1e-9)."""
+    for rpm, (cl, ol) in full_spectra.items():
+        near = cl[np.abs(cl) > 1 - 1e-9]
+        for z in near:
+            assert np.abs(ol - z).min() < 1e-9, f"{rpm} rpm: closed-loop pole {z} (|z| = {abs(z)})"
+        assert len(near) <= len(ol[np.abs(ol) > 1 - 1e-9])
+
+
+def test_j4_observer_poles_would_destabilise_the_full_model(design):
+    """Why agb slows the observer (controller.yaml lqr.observer_speed): with
+    J4's poles as printed the reduced observer spills over into the
+    lightly damped flexible modes of the full model."""
+    from agb_controller.lqr import design_lqr
+    d = design_lqr(design.dm, observer_speed=1.0, state_unit=design.state_unit)
+    fm = full_model(8000.0)
+    Fd, Gd = zoh(fm.A, fm.B, design.dm.ts)
+    assert np.abs(np.linalg.eigvals(full_closed_loop_matrix(d, Fd, Gd, fm.C))).max() > 1.001
+
+
+def test_damping_of_the_first_pair_grows(design):
+    """J4: "damping ratios grow more than six times". Measured on this model:
+    first mode (backward, 124 Hz) 0.066 -> 0.389 (x5.9), second (forward,
+    131 Hz) 0.035 -> 0.557 (x16). The first mode's ratio is just under J4's
+    six, so the test asserts x5 on both and x6 on the larger."""
+    _, z0 = modal_frequencies(design.dm.lam[:2])
+    lam = first_modes(discrete_to_continuous(design.reg_poles, design.dm.ts), 2)
+    _, z1 = modal_frequencies(lam)
+    ratio = np.sort(z1) / np.sort(z0)
+    assert np.all(z1 > 5 * z0.min()) and ratio.min() > 5 and ratio.max() > 6
+
+
+def test_root_locus_trends_of_j4_fig4(design):
+    """agb convention (e = r - y, B* > 0): more |Kp| (Kp < 0) lowers both natural
+    frequencies ("softer"); Kd > 0 raises both damping ratios. On this
+    model B* (4 bar) is ~6 N/V, so -Kp B* exceeds the film stiffness (3.9e6
+    N/m) near Kp = -0.5e6 V/m and the first roots diverge statically: J4's
+    range to -4e6 V/m is not stable here (asserted, so it stays known)."""
+    rl = root_locus(design.dm, kp_values=np.linspace(0.0, -0.25e6, 11), kd_values=np.linspace(0.0, 250.0, 11))
+    wn, _ = modal_frequencies(rl["kp_tracks"])
+    assert np.all(np.diff(wn, axis=0) < 0)                 # every step lowers both frequencies
+    _, z = modal_frequencies(rl["kd_tracks"])
+    assert np.all(np.diff(z, axis=0) > 0)                  # every step adds damping to both
+    assert np.all(rl["kp_stable"]) and np.all(rl["kd_stable"])
+    lam = np.linalg.eigvals(pd_matrix(design.dm.Ar, design.dm.Br, design.dm.Cr, -4e6, 0.0))
+    assert lam.real.max() > 0
+
+
+def test_controller_interface_matches_the_linear_loop(design):
+    """The class runs eq. 24-25 exactly: unsaturated, on the reduced plant it
+    reproduces the eq. 27 matrix step by step; it clamps to ±5 V and resets."""
+    ctrl = build_controller("lqr")
+    assert "lqr" in MODES and isinstance(ctrl, StateFeedbackController)
+    F, G, C = design.dm.F, design.dm.G, design.dm.Cr
+    x = np.zeros(F.shape[0]); x[0] = 1e-6
+    h = np.concatenate([x, np.zeros(2), x])                  # [x, zi, x - x̂], x̂ = 0
+    M = closed_loop_matrix(design)
+    for _ in range(50):
+        u = ctrl.update(-(C @ x))                            # r = 0
+        x = F @ x + G @ u
+        h = M @ h
+    assert x == pytest.approx(h[:F.shape[0]], rel=1e-9, abs=1e-18)
+    assert not np.any(ctrl.saturated)
+    ctrl.update([1e-3, -1e-3])                               # 1 mm error: predictor form, u(k)
+    big = ctrl.update([1e-3, -1e-3])                         # uses y up to k-1: far past ±5 V next step
+    assert np.all(np.abs(big) <= 5.0) and np.any(ctrl.saturated)
+    ctrl.reset()
+    assert np.all(ctrl.update([0.0, 0.0]) == 0.0)
+
+
+def _runup(mode, sim_factory):
+    sim = sim_factory()
+    ctrl = build_controller(mode)
+    sim.omega = sim.omega_target = 6000 * math.pi / 30
+    sim.set_speed(11000 * math.pi / 30, 5000 * math.pi / 30)      # 5,000 rpm/s, as test_runup
+    y = np.zeros(2)
+    peak = 0.0
+    for _ in range(int(1.05 / sim.dt)):
+        u = ctrl.update(-y)                                         # e = r - y, r = 0
+        m = sim.step(u)
+        y = np.array([m["x"], m["y"]])
+        peak = max(peak, math.hypot(*y))
+    assert sim.omega * 30 / math.pi == pytest.approx(11000.0)
+    return peak, sim.touchdown
+
+
+def test_runup_through_the_critical_speeds():
+    """Core loop, FE plant with the piezo valves, 6,000 -> 11,000 rpm. Measured:
+    off 25.8 um (touchdown), PID 7.6 um, LQR 4.5 um; limit 20 um."""
+    from agb_plant_sim.plant import PlantSimulation
+    plant = load("plant")
+
+    def make():
+        return PlantSimulation(plant)
+
+    peaks = {m: _runup(m, make) for m in ("off", "pid", "lqr")}
+    limit = plant.float("limits.displacement")
+    assert peaks["off"][0] > limit and peaks["off"][1]
+    assert peaks["lqr"][0] < limit and not peaks["lqr"][1]
+    assert peaks["lqr"][0] < 0.5 * peaks["off"][0]
+    assert peaks["pid"][0] < limit
