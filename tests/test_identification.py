@@ -194,26 +194,27 @@ def fe_sim():
 def test_fe_plant_first_pair_against_its_modal_analysis(fe_sim, rpm):
     """Hammer test on the 144-state FE plant (unbalance on, run-out = 1X response
     subtracted), 2-DOF fit, compared with rotor.modal at the same speed with the
-    plant's bearing coefficients. Observed: fn within 0.1 % (0 rpm 123.11/129.90 Hz
-    vs 123.01/129.82; 3,000 rpm 123.37/130.00 vs 123.27/129.92), zeta within 1 %
-    (0.0610/0.0538 vs 0.0605/0.0536; 0.0613/0.0509 vs 0.0613/0.0507), fit 98.8 %.
-    The 2-DOF model only condenses the FE model: the second pair (270-278 Hz)
-    and the flexible modes are in the measured response at the 1 % level and
-    pull the fitted pair slightly. Tolerances 0.5 % (fn) and 5 % (zeta), 5x the
-    observed and well inside J2's 5 % theory-experiment agreement."""
+    plant's bearing coefficients. Observed: fn within 0.01 % (0 rpm 123.015/129.832 Hz
+    vs 123.008/129.821; 3,000 rpm 123.277/129.932 vs 123.271/129.923), zeta within
+    0.2 % (0.06059/0.05363 vs 0.06049/0.05357; 0.06139/0.05079 vs 0.06132/0.05073),
+    fit 99.1 %. From rest instead of a fitted initial state: 0.08 % and 0.9 %. The
+    2-DOF model only condenses the FE model: the second pair (270-278 Hz) and the
+    flexible modes are in the measured response at the 1 % level (the fit is not
+    100 %) and pull the fitted pair slightly. Tolerances 0.1 % (fn) and 2 % (zeta):
+    10x the observed, and far inside J2's 5 % theory-experiment agreement."""
     s = impact_test(fe_sim, rpm, peak=20.0, duration=1e-3, settle=0.3, reference=0.1, window=0.2,
                     rest=0.05)
     res = identify_stream(s["y"], s["angle"], s["omega"], s["force"], s["dt"], window=0.2,
                           gap=fe_sim.clearance)
     fe = plant_modes(fe_sim, rpm)
-    np.testing.assert_allclose(res.fit.freq_hz, fe.freq_hz[:2], rtol=5e-3)
-    np.testing.assert_allclose(res.fit.zeta, fe.zeta[:2], rtol=0.05)
-    assert res.fit.fit_quality > 95.0                # observed 98.8 %
+    np.testing.assert_allclose(res.fit.freq_hz, fe.freq_hz[:2], rtol=1e-3)
+    np.testing.assert_allclose(res.fit.zeta, fe.zeta[:2], rtol=0.02)
+    assert res.fit.fit_quality > 97.0                # observed 99.1 %
     assert all(c.ok for c in res.checks)             # under 30 % of the gap
     if rpm == 0:
         assert res.fit.whirl == ["", ""] and fe.direction[:2] == ["L", "L"]
     else:
         assert res.fit.whirl == ["backward", "forward"] and fe.direction[:2] == ["B", "F"]
         # disc whirl ratios of the identified shapes vs the FE whole-rotor ratios (-0.22,
-        # 0.25; observed -0.22, 0.24): the first pair whirls alike along the rotor
+        # 0.25; observed -0.23, 0.24): the first pair whirls alike along the rotor
         np.testing.assert_allclose(res.fit.whirl_ratio, fe.whirl[:2], atol=0.05)

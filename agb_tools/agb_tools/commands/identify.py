@@ -1,0 +1,171 @@
+"""``agb identify``: simulated hammer test and grey-box identification (J2, J3).
+
+For each speed: the plant model (``plant.yaml``, default the FE rotor on the
+MRE bearing) runs at constant speed with its unbalance; a reference is
+recorded without impact, then a vertical and a horizontal half-sine impact on
+the disc (``identification.yaml``: 20 N, 1 ms, the plastic tip's ~600 Hz);
+run-out / 1X are subtracted on the encoder angle, the equivalent 2-DOF model
+is fitted by the prediction error method, and its backward / forward modes
+are compared with the FE model's own modal analysis at the same speed (same
+bearing coefficients). Prints a table and writes a J2 Figs. 7-8 style PNG of
+measured vs identified-model impact responses.
+
+``--set`` overrides ``plant.yaml`` (e.g. ``--set noise.displacement_rms=2e-8``),
+``--id-set`` overrides ``identification.yaml``.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from agb_plant_sim.params import load
+from agb_tools.cli import Result, UserError
+
+
+def register(sub, common):
+    p = sub.add_parser("identify", parents=[common],
+                       help="simulated hammer impacts + grey-box 2-DOF identification vs FE modes")
+    p.add_argument("--rpm", default="0,3000",
+                   help="comma-separated speeds [rpm] on the plant's speed grid (default 0,3000)")
+    p.add_argument("--id-set", dest="id_overrides", action="append", default=[], metavar="KEY=VALUE",
+                   help="override identification.yaml (repeatable)")
+    p.add_argument("--no-plot", action="store_true", help="skip the PNG")
+    p.set_defaults(func=run)
+
+
+def _speeds(text: str) -> list[float]:
+    try:
+        v = [float(s) for s in text.split(",") if s.strip()]
+    except ValueError:
+        raise UserError(f"--rpm: expected comma-separated numbers, got {text!r}") from None
+    if not v or not all(math.isfinite(x) and x >= 0 for x in v):
+        raise UserError(f"--rpm: expected non-negative speeds, got {text!r}")
+    return v
+
+
+def run(args) -> Result:
+    from agb_identification.experiment import impact_test, plant_modes
+    from agb_identification.grey_box import IdentificationError
+    from agb_identification.pipeline import identify_stream
+    from agb_plant_sim.plant import PlantSimulation
+
+    speeds = _speeds(args.rpm)
+    plant_params = load("plant", args.overrides)
+    idp = load("identification", args.id_overrides)
+    h, r, f = idp.section("hammer"), idp.section("record"), idp.section("fit")
+    sim = PlantSimulation(plant_params)
+    if not hasattr(sim.plant, "speeds_rpm"):
+        raise UserError("agb identify compares with the FE modal analysis: needs model=fe_linear")
+    grid = sim.plant.speeds_rpm
+    for rpm in speeds:
+        if np.min(np.abs(grid - rpm)) > 1e-9:
+            raise UserError(f"{rpm:g} rpm is not on the plant's speed grid ({grid[1] - grid[0]:g} rpm "
+                            f"steps to {grid[-1]:g}): the FE comparison needs the exact grid model")
+    dt_cfg = r.get_any("sample_time", None)
+    if dt_cfg is not None and abs(float(dt_cfg) - sim.dt) > 1e-12:
+        raise UserError(f"record.sample_time {dt_cfg} differs from the plant's step.dt {sim.dt}")
+    gap = r.get_any("gap", None)
+    gap = float(gap) if gap is not None else sim.clearance
+    window = r.float("window", positive=True)
+    opts = dict(pre=r.int("pre_samples", lo=0), speed_tolerance=r.float("speed_tolerance", positive=True),
+                amplitude_fraction=r.float("amplitude_fraction", positive=True),
+                tol=f.float("tolerance", positive=True), max_iter=f.int("max_iterations", lo=1),
+                symmetric_mass=f.bool("symmetric_mass"), band=tuple(f.floats("band", 2, positive=True)))
+    peak, duration = h.float("peak", positive=True), h.float("duration", positive=True)
+
+    rows, runs, lines = [], [], []
+    for rpm in speeds:
+        s = impact_test(sim, rpm, peak=peak, duration=duration, settle=r.float("settle", nonnegative=True),
+                        reference=r.float("reference", positive=True), window=window,
+                        rest=r.float("rest", nonnegative=True))
+        try:
+            res = identify_stream(s["y"], s["angle"], s["omega"], s["force"], s["dt"], window=window,
+                                  gap=gap, **opts)
+        except IdentificationError as exc:
+            raise UserError(f"{rpm:g} rpm: {exc}") from None
+        fe = plant_modes(sim, rpm)
+        fit = res.fit
+        jr = None
+        if s["journal"] is not None:
+            j = s["journal"]
+            n_ref = s["onsets"][0]
+            jr = float(np.max(np.hypot(*(j[n_ref:] - j[:n_ref].mean(0)).T)))
+        modes = []
+        for i in range(len(fit.freq_hz)):
+            fe_f, fe_z = float(fe.freq_hz[i]), float(fe.zeta[i])
+            modes.append({"mode": i + 1, "whirl": fit.whirl[i] or "planar",
+                          "whirl_ratio": float(fit.whirl_ratio[i]),
+                          "freq_hz": float(fit.freq_hz[i]), "zeta": float(fit.zeta[i]),
+                          "fe_freq_hz": fe_f, "fe_zeta": fe_z, "fe_whirl": fe.direction[i],
+                          "fe_whirl_ratio": float(fe.whirl[i]),
+                          "freq_error_pct": 100 * (fit.freq_hz[i] / fe_f - 1),
+                          "zeta_error_pct": 100 * (fit.zeta[i] / fe_z - 1)})
+        row = {"rpm": rpm, "modes": modes, "fit_percent": fit.fit_quality,
+               "fit_per_record": fit.fit_percent, "iterations": fit.iterations, "nfev": fit.nfev,
+               "converged": fit.converged, "seconds": fit.seconds, "message": fit.message,
+               "initial_guess": fit.initial["modes"], "M": fit.M, "C": fit.C, "K": fit.K,
+               "disc_peak_um": [c.peak * 1e6 for c in res.checks], "gap_um": gap * 1e6,
+               "journal_peak_um": None if jr is None else jr * 1e6,
+               "amplitude_ok": all(c.ok for c in res.checks), "warnings": res.warnings,
+               "fe_second_pair_hz": [float(v) for v in fe.freq_hz[2:4]], "touchdown": s["touchdown"]}
+        rows.append(row)
+        runs.append((rpm, res))
+
+    lines.append(f"grey-box 2-DOF identification (PEM), plant {sim.model_name}, hammer half-sine "
+                 f"{peak:g} N / {duration * 1e3:g} ms, window {window:g} s, Ts {sim.dt * 1e3:g} ms")
+    lines.append(f"{'rpm':>6} {'mode':>4} {'whirl':>9} {'fn id':>9} {'fn FE':>9} {'err':>7} "
+                 f"{'zeta id':>8} {'zeta FE':>8} {'err':>7} {'fit':>6} {'it':>3} {'ms':>5}")
+    for row in rows:
+        for m in row["modes"]:
+            lines.append(f"{row['rpm']:6.0f} {m['mode']:4d} {m['whirl']:>9} {m['freq_hz']:9.2f} "
+                         f"{m['fe_freq_hz']:9.2f} {m['freq_error_pct']:6.2f}% {m['zeta']:8.4f} "
+                         f"{m['fe_zeta']:8.4f} {m['zeta_error_pct']:6.1f}% {row['fit_percent']:5.1f}% "
+                         f"{row['iterations']:3d} {1e3 * row['seconds']:5.0f}")
+    lines.append("fn = Im(lambda)/2pi, zeta = -Re(lambda)/|lambda| (thesis eqs. 3.11-3.12); FE: rotor.modal "
+                 "with the plant's bearing K, D at that speed")
+    for row in rows:
+        amp = ", ".join(f"{v:.2f}" for v in row["disc_peak_um"])
+        jtxt = "" if row["journal_peak_um"] is None else f", journal {row['journal_peak_um']:.2f} um"
+        lines.append(f"  {row['rpm']:g} rpm: peak disc response {amp} um{jtxt} (30 % of the "
+                     f"{row['gap_um']:.1f} um gap = {0.3 * row['gap_um']:.2f} um); FE second pair "
+                     f"{', '.join(f'{v:.1f}' for v in row['fe_second_pair_hz'])} Hz not in the 2-DOF model")
+        for w in row["warnings"]:
+            lines.append(f"  warning: {w}")
+    figures = []
+    if not args.no_plot:
+        figures.append(str(_plot(args.out, runs, sim.dt)))
+    return Result({"plant": sim.model_name, "hammer": {"peak": peak, "duration": duration},
+                   "window": window, "speeds": rows}, "\n".join(lines), figures)
+
+
+def _plot(out, runs, dt):
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    out.mkdir(parents=True, exist_ok=True)
+    path = out / "identify_impacts.png"
+    nrow = 2 * len(runs)
+    fig, axes = plt.subplots(nrow, 2, figsize=(10, 2.3 * nrow), squeeze=False, sharex=True)
+    for i, (rpm, res) in enumerate(runs):
+        for j, (rec, sim_y) in enumerate(zip(res.records, res.fit.simulated)):
+            t = np.arange(rec.response.shape[0]) * dt * 1e3
+            for c, name in ((0, "X (vertical)"), (1, "Y (horizontal)")):
+                ax = axes[2 * i + j, c]
+                ax.plot(t, rec.response[:, c] * 1e6, color="k", lw=1.0, label="measured (simulated rig)")
+                ax.plot(t, sim_y[:, c] * 1e6, "--", color="C3", lw=1.0, label="identified 2-DOF model")
+                fp = res.fit.fit_percent[j][c]
+                fit_txt = f"fit {fp:.1f} %" if math.isfinite(fp) else "no response"
+                ax.set_title(f"{rpm:g} rpm, {rec.label} impact: {name}, {fit_txt}", fontsize=8)
+                ax.set_ylabel("µm", fontsize=8)
+                ax.tick_params(labelsize=7)
+                ax.grid(True, alpha=0.3)
+    axes[0, 0].legend(fontsize=7, loc="upper right")
+    for ax in axes[-1]:
+        ax.set_xlabel("Time after impact [ms]", fontsize=8)
+    fig.suptitle("Impact responses, measured vs identified model (cf. J2 Figs. 7-8)", fontsize=10)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
