@@ -75,10 +75,11 @@ def test_initial_guess_is_decoupled_peak_picking():
 
 def test_noise_robustness():
     """Probe noise of 2 % of the peak response (0.1 um on 5 um, an eddy-current probe
-    with a few tens of nm of noise is better than this). Over three seeds fn is found
-    within 0.1 % and zeta within 3 % (observed); the 1 % / 10 % tolerances leave a
-    factor of 3-10 on the observed scatter, and are the accuracies J2 needs (its
-    theory-experiment agreement is 5 % in frequency)."""
+    with a few tens of nm of noise is better than this). Over 20 seeds (observed) the
+    fn error has a standard deviation of 0.05 % (worst 0.13 %) and the zeta error 0.6 %
+    (worst 1.2 %); the 1 % / 10 % tolerances are 7-8x the worst case (> 15 standard
+    deviations), so three seeds cannot fail by chance, and are the accuracies J2 needs
+    (its theory-experiment agreement is 5 % in frequency)."""
     rng = np.random.default_rng(7)
     _, fn, zeta, _, _ = modes(M_TRUE, C_TRUE, K_TRUE)
     clean = _records()
@@ -218,3 +219,22 @@ def test_fe_plant_first_pair_against_its_modal_analysis(fe_sim, rpm):
         # disc whirl ratios of the identified shapes vs the FE whole-rotor ratios (-0.22,
         # 0.25; observed -0.23, 0.24): the first pair whirls alike along the rotor
         np.testing.assert_allclose(res.fit.whirl_ratio, fe.whirl[:2], atol=0.05)
+
+
+def test_agb_identify_command(tmp_path, capsys):
+    """`agb identify`: table vs FE modes and the J2 Figs. 7-8 style PNG; bad input exits 2."""
+    import json
+
+    from agb_tools.cli import main
+    assert main(["identify", "--rpm", "3000", "--json", "--out", str(tmp_path),
+                 "--set", "fe_linear.valves=false"]) == 0
+    doc = json.loads(capsys.readouterr().out)
+    (row,) = doc["speeds"]
+    assert [m["whirl"] for m in row["modes"]] == ["backward", "forward"]
+    for m in row["modes"]:
+        # same agreement as test_fe_plant_first_pair_against_its_modal_analysis
+        assert abs(m["freq_error_pct"]) < 0.1 and abs(m["zeta_error_pct"]) < 2.0
+    assert row["amplitude_ok"] and row["converged"]
+    assert (tmp_path / "identify_impacts.png").stat().st_size > 10_000
+    assert main(["identify", "--rpm", "fast"]) == 2
+    assert "--rpm" in capsys.readouterr().err

@@ -146,7 +146,7 @@ def _simulate(M, C, K, force, dt, want_basis: bool):
         basis = None
         if want_basis:
             powers = mu[None, :] ** np.arange(n)[:, None]            # (N, 4)
-            basis = np.real(np.einsum("im,km,mj->kij", V[:2], powers, Vinv))
+            basis = np.real((V[None, :2, :] * powers[:, None, :]) @ Vinv)   # (N, 2, 4)
         return y, basis
     z = np.zeros(4)
     y = np.empty((n, 2))
