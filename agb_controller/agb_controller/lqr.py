@@ -45,6 +45,7 @@ from agb_plant_sim.params import Params, load
 
 __all__ = ["LQRDesign", "design_lqr", "design_from_params", "StateFeedbackController",
            "augmented", "closed_loop_matrix", "full_closed_loop_matrix", "discrete_to_continuous",
+           "full_model_stability",
            "J4_R1", "J4_OBSERVER_POLES"]
 
 #: J4 eq. 28 diagonal and the observer poles of sec. 3.1.2
@@ -163,6 +164,45 @@ def full_closed_loop_matrix(d: LQRDesign, Fd, Gd, Cd):
     return np.block([[Fd, Gd @ d.Ki, -Gd @ d.K],
                      [-Cd, np.eye(2), Z((2, n))],
                      [d.L @ Cd, G @ d.Ki, F - G @ d.K - d.L @ C]])
+
+
+def full_model_stability(d: LQRDesign, rpms, plant_params: Params | None = None,
+                         pid: dict | None = None) -> list[dict]:
+    """Closed loop of the reduced-observer controller on the FULL discretised
+    model at each speed. Returns per speed the largest |z| and Re s among the
+    closed-loop poles that are not untouched open-loop poles (the FE model
+    has undamped modes, |z| = 1 to round-off, that the loop cannot move:
+    poles equal to an open-loop one within 1e-9 are set aside), and the same
+    for the PID of ``pid`` (kp, ki, kd, cutoff_hz) when given."""
+    from agb_controller.design_model import full_model, zoh
+    from agb_controller.root_locus import pid_discrete_matrix
+
+    ts = d.dm.ts
+    out = []
+    for rpm in rpms:
+        fm = full_model(float(rpm), plant_params)
+        Fd, Gd = zoh(fm.A, fm.B, ts)
+        ol = np.linalg.eigvals(Fd)
+        row = {"rpm": float(rpm), "open_loop_max_abs_z": float(np.abs(ol).max())}
+        mats = {"lqr": full_closed_loop_matrix(d, Fd, Gd, fm.C)}
+        if pid is not None:
+            mats["pid"] = pid_discrete_matrix(Fd, Gd, fm.C, pid["kp"], pid["ki"], pid["kd"],
+                                              pid["cutoff_hz"], ts)
+        for name, M in mats.items():
+            cl = np.linalg.eigvals(M)
+            moved = np.array([np.abs(ol - z).min() > 1e-9 for z in cl])
+            zc = cl[moved]
+            s = discrete_to_continuous(zc, ts)
+            i = int(np.argmax(np.abs(zc)))
+            # the same mode open loop: the open-loop pole nearest the least damped one
+            near = ol[np.argmin(np.abs(ol - zc[i]))]
+            row[name] = {"max_abs_z": float(np.abs(zc).max()), "max_re_s": float(s.real.max()),
+                         "worst_hz": float(abs(s[i].imag) / (2 * math.pi)),
+                         "worst_open_loop_re_s": float(discrete_to_continuous(near, ts).real),
+                         "stable": bool(np.abs(zc).max() < 1.0),
+                         "untouched_poles": int((~moved).sum())}
+        out.append(row)
+    return out
 
 
 def discrete_to_continuous(zs, ts: float) -> np.ndarray:

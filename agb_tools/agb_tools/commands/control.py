@@ -1,0 +1,298 @@
+"""``agb control design|rootlocus``: the model-based controllers on the design model.
+
+``design``: the linear design model at the operating point of
+``controller.yaml`` ``lqr`` (J4: 8,000 rpm, 4 bar, 5 V; pressure and bias are
+the simulated plant's, ``plant.yaml`` ``fe_linear``), its pseudo-modal
+(modal truncation) reduction to 8 states and how well it matches the full
+144-state model, the LQR gains K, Ki and observer gain L (J4 eqs. 21-29), the
+first two modes' natural frequencies and damping ratios open loop, with the
+PID of ``controller.yaml`` ``pid`` (J4 eq. 20, discrete, as pid.py runs it)
+and with the LQR (regulator poles), and the stability of both controllers on
+the FULL discretised model over 0-12,000 rpm (designed once, applied at all
+speeds, as J4).
+
+``rootlocus``: J4 Fig. 4, the first two eigenvalue pairs of the design model
+under decoupled PD feedback, Kp from 0 to ``--kp-max`` (Kd = 0) and Kd from 0
+to ``--kd-max`` (Kp = 0), with damping-ratio lines; PNG to ``--out``.
+
+``--set`` overrides ``controller.yaml`` (e.g. ``--set lqr.state_unit=2e-4``);
+``--plant-set`` overrides ``plant.yaml`` for the design model.
+"""
+from __future__ import annotations
+
+import math
+import time
+
+import numpy as np
+
+from agb_tools.cli import Result, UserError
+
+
+def register(sub, common):
+    p = sub.add_parser("control", help="model-based control design: LQR with observer, PID root locus")
+    ss = p.add_subparsers(dest="action", required=True)
+
+    def shared(s):
+        s.add_argument("--rpm", type=float, default=None,
+                       help="design speed [rpm] (default lqr.design_speed_rpm, J4: 8000)")
+        s.add_argument("--plant-set", dest="plant_overrides", action="append", default=[],
+                       metavar="KEY=VALUE", help="override a plant.yaml parameter for the design model")
+
+    d = ss.add_parser("design", parents=[common],
+                      help="LQR + observer gains, eigenvalues open/PID/LQR, stability over speed")
+    shared(d)
+    d.add_argument("--speeds", default="0:12000:1000",
+                   help="speeds for the full-model stability check, start:stop:step or a comma list [rpm] "
+                        "(default 0:12000:1000; 'none' to skip)")
+    d.set_defaults(func=cmd_design)
+
+    r = ss.add_parser("rootlocus", parents=[common], help="root locus of the PID gains (J4 Fig. 4), PNG")
+    shared(r)
+    r.add_argument("--kp-max", type=float, default=-4e6, help="end of the Kp sweep [V/m] (default -4e6, J4)")
+    r.add_argument("--kd-max", type=float, default=250.0, help="end of the Kd sweep [V s/m] (default 250, J4)")
+    r.add_argument("--n", type=int, default=201, help="points per sweep (default 201)")
+    r.add_argument("--no-plot", action="store_true", help="skip the PNG")
+    r.set_defaults(func=cmd_rootlocus)
+
+
+def _params(args):
+    from agb_plant_sim.params import load
+
+    cp = load("controller", args.overrides)
+    ov = list(cp.get_any("lqr.plant_overrides", []) or []) + list(args.plant_overrides)
+    extra = {"lqr.plant_overrides": ov}
+    if args.rpm is not None:
+        if not (math.isfinite(args.rpm) and 0 <= args.rpm):
+            raise UserError(f"--rpm must be a finite non-negative speed, got {args.rpm}")
+        extra["lqr.design_speed_rpm"] = float(args.rpm)
+    cp = cp.with_overrides(extra)
+    plant = load("plant", ov)
+    return cp, plant
+
+
+def _design(cp):
+    from agb_controller.lqr import design_from_params
+    try:
+        return design_from_params(cp)
+    except ValueError as exc:
+        raise UserError(f"LQR design: {exc}") from None
+
+
+def _speeds(spec: str):
+    if spec.strip().lower() == "none":
+        return []
+    try:
+        if ":" in spec:
+            a, b, c = (float(x) for x in spec.split(":"))
+            if c <= 0:
+                raise ValueError
+            out = np.arange(a, b + 0.5 * c, c)
+        else:
+            out = np.array([float(x) for x in spec.split(",") if x.strip()])
+    except ValueError:
+        raise UserError(f"--speeds: expected start:stop:step or a comma list of rpm, got {spec!r}") from None
+    if not np.all(np.isfinite(out)) or np.any(out < 0):
+        raise UserError(f"--speeds: speeds must be finite and >= 0, got {spec!r}")
+    return out
+
+
+def _modes(lam_c):
+    from agb_controller.root_locus import summary
+    s = summary(lam_c)
+    return {"eigenvalues": s["eigenvalues"], "fn_hz": s["fn_hz"], "zeta": s["zeta"]}
+
+
+def cmd_design(args) -> Result:
+    from agb_controller.design_model import reduction_check
+    from agb_controller.lqr import discrete_to_continuous, full_model_stability
+    from agb_controller.root_locus import pid_discrete_matrix
+
+    cp, plant = _params(args)
+    speeds = _speeds(args.speeds)
+    t0 = time.perf_counter()
+    d = _design(cp)
+    t_design = time.perf_counter() - t0
+    dm, ts = d.dm, d.dm.ts
+    chk = reduction_check(dm)
+    pid = {"kp": cp.floats("pid.kp", 2), "ki": cp.floats("pid.ki", 2), "kd": cp.floats("pid.kd", 2),
+           "cutoff_hz": cp.float("pid.derivative_cutoff", positive=True)}
+    pid_z = np.linalg.eigvals(pid_discrete_matrix(dm.F, dm.G, dm.Cr, pid["kp"], pid["ki"], pid["kd"],
+                                                  pid["cutoff_hz"], ts))
+    ol, pm, lq = _modes(dm.lam), _modes(discrete_to_continuous(pid_z, ts)), \
+        _modes(discrete_to_continuous(d.reg_poles, ts))
+    t1 = time.perf_counter()
+    stab = full_model_stability(d, speeds, plant, pid) if len(speeds) else []
+    t_stab = time.perf_counter() - t1
+    fm = dm.full
+    data = {
+        "operating_point": {"rpm": dm.rpm, "supply_pressure_pa": _ctx_value(plant, "p"),
+                            "bias_voltage": _ctx_value(plant, "u0"), "sample_time": ts,
+                            "film_K": fm.K, "film_D": fm.D, "b_star": fm.Bstar},
+        "reduction": {"n_states": dm.F.shape[0], "method": "modal truncation, real companion blocks "
+                      "[eta1..eta4, deta1..deta4]",
+                      "lam_full": chk["lam_full"], "lam_reduced": chk["lam_reduced"],
+                      "dc_gain_full": chk["dc_full"], "dc_gain_reduced": chk["dc_reduced"],
+                      "dc_rel_error": chk["dc_rel_error"],
+                      "frf_max_rel_error_50_400hz": float(chk["rel_error"].max()),
+                      "frf_max_rel_error_100_160hz": float(chk["rel_error"][(chk["freqs_hz"] >= 100)
+                                                                            & (chk["freqs_hz"] <= 160)].max())},
+        "lqr": {"K": d.K, "Ki": d.Ki, "L": d.L, "K_norm": float(np.linalg.norm(d.K)),
+                "Ki_norm": float(np.linalg.norm(d.Ki)), "L_norm": float(np.linalg.norm(d.L)),
+                "R1": np.diag(d.Q) * d.state_unit ** 2, "R2": np.diag(d.R), "state_unit_m": d.state_unit,
+                "observer_speed": d.observer_speed,
+                "regulator_poles_z": d.reg_poles, "regulator_poles_s": discrete_to_continuous(d.reg_poles, ts),
+                "observer_poles_z": d.obs_poles, "observer_poles_s": discrete_to_continuous(d.obs_poles, ts)},
+        "modes": {"open_loop": ol, "pid": pm, "lqr": lq,
+                  "zeta_ratio_pid": pm["zeta"] / ol["zeta"], "zeta_ratio_lqr": lq["zeta"] / ol["zeta"]},
+        "pid": pid,
+        "stability_full_model": stab,
+        "timing_s": {"design": t_design, "stability_check": t_stab},
+    }
+    text = _design_text(data)
+    return Result(data, text)
+
+
+def _ctx_value(plant, what):
+    from agb_plant_sim.fe_plant import _strings
+    from agb_plant_sim.params import load
+    b = load("bearing", _strings(plant.section("fe_linear"), "bearing_overrides"))
+    return b.float("injection.supply_pressure") if what == "p" else b.float("actuation.bias_voltage")
+
+
+def _fmt_mat(m, fmt="{:11.4g}"):
+    return "\n".join("      [" + " ".join(fmt.format(v) for v in row) + " ]" for row in np.atleast_2d(m))
+
+
+def _design_text(d) -> str:
+    op, red, lq, md = d["operating_point"], d["reduction"], d["lqr"], d["modes"]
+    L = [f"design model at {op['rpm']:.0f} rpm, injection {op['supply_pressure_pa'] / 1e5:.1f} bar, "
+         f"u0 = {op['bias_voltage']:g} V, Ts = {op['sample_time'] * 1e3:g} ms",
+         f"  B* [N/V]:\n{_fmt_mat(op['b_star'], '{:9.4f}')}",
+         f"  reduction: 144 -> {red['n_states']} states ({red['method']})",
+         "    kept eigenvalues [1/s]: " + ", ".join(f"{l.real:.2f}{l.imag:+.2f}j" for l in red["lam_reduced"]),
+         f"    DC gain error {100 * red['dc_rel_error']:.2f} %, FRF error max "
+         f"{100 * red['frf_max_rel_error_100_160hz']:.2f} % (100-160 Hz), "
+         f"{100 * red['frf_max_rel_error_50_400hz']:.2f} % (50-400 Hz)",
+         f"LQR (R1 = diag({', '.join(f'{v:g}' for v in lq['R1'])}) on states in units of "
+         f"{lq['state_unit_m'] * 1e3:g} mm, R2 = diag({', '.join(f'{v:g}' for v in lq['R2'])})):",
+         f"  K [V/m | V s/m] (|K| = {lq['K_norm']:.4g}):\n{_fmt_mat(lq['K'])}",
+         f"  Ki [V/m per sample] (|Ki| = {lq['Ki_norm']:.4g}):\n{_fmt_mat(lq['Ki'])}",
+         f"  |L| = {lq['L_norm']:.4g}; observer poles (z, x{lq['observer_speed']:g} of J4 in s): "
+         + ", ".join(f"{abs(z):.3f}" for z in lq["observer_poles_z"]),
+         "  regulator poles |z|: " + ", ".join(f"{abs(z):.4f}" for z in lq["regulator_poles_z"]),
+         "first two modes        fn [Hz]          zeta           zeta / open loop"]
+    for name in ("open_loop", "pid", "lqr"):
+        m = md[name]
+        ratio = md.get(f"zeta_ratio_{name}")
+        L.append(f"  {name:<10}  {m['fn_hz'][0]:7.1f} {m['fn_hz'][1]:7.1f}   "
+                 f"{m['zeta'][0]:6.3f} {m['zeta'][1]:6.3f}"
+                 + (f"     x{ratio[0]:.1f}  x{ratio[1]:.1f}" if ratio is not None else ""))
+    if d["stability_full_model"]:
+        L.append("full 144-state model (designed once, applied at each speed): max Re s of the moved poles [1/s]")
+        L.append("     rpm     LQR  at [Hz] (open loop)      PID")
+        for r in d["stability_full_model"]:
+            a, b = r["lqr"], r.get("pid")
+            L.append(f"  {r['rpm']:6.0f} {a['max_re_s']:9.4f}{' ' if a['stable'] else '!'}"
+                     f" {a['worst_hz']:6.0f} ({a['worst_open_loop_re_s']:8.4f})"
+                     + (f" {b['max_re_s']:9.3f}{' ' if b['stable'] else '!'}"
+                        f"{' (integrator)' if not b['stable'] and b['worst_hz'] < 1 else ''}" if b else ""))
+        L.append("  ! = unstable. 'at': frequency of the least damped moved pole, with the Re s of the same")
+        L.append("  mode open loop (undamped FE modes the loop cannot move are set aside). Thin margins are")
+        L.append("  the plant's own: a ~1.6 kHz flexible mode with zeta ~ 1e-5 (no structural damping).")
+        L.append("  PID: J4's Ki has the sign of Kp, a slow real pole (see controller.yaml).")
+    t = d["timing_s"]
+    L.append(f"design {t['design']:.2f} s, stability check {t['stability_check']:.2f} s")
+    return "\n".join(L)
+
+
+def cmd_rootlocus(args) -> Result:
+    from agb_controller.design_model import modal_frequencies
+    from agb_controller.lqr import discrete_to_continuous
+    from agb_controller.root_locus import root_locus
+
+    if not (2 <= args.n <= 5000):
+        raise UserError(f"--n must lie in 2..5000, got {args.n}")
+    if not (math.isfinite(args.kp_max) and math.isfinite(args.kd_max)):
+        raise UserError("--kp-max and --kd-max must be finite")
+    cp, _ = _params(args)
+    d = _design(cp)
+    dm = d.dm
+    rl = root_locus(dm, np.linspace(0.0, args.kp_max, args.n), np.linspace(0.0, args.kd_max, args.n))
+    wn_p, z_p = modal_frequencies(rl["kp_tracks"])
+    wn_d, z_d = modal_frequencies(rl["kd_tracks"])
+
+    def first_unstable(st, vals):
+        bad = np.where(~st)[0]
+        return float(vals[bad[0]]) if len(bad) else None
+
+    data = {"design_rpm": dm.rpm, "kp": rl["kp"], "kd": rl["kd"],
+            "kp_tracks": rl["kp_tracks"], "kd_tracks": rl["kd_tracks"],
+            "kp_first_unstable": first_unstable(rl["kp_stable"], rl["kp"]),
+            "kd_first_unstable": first_unstable(rl["kd_stable"], rl["kd"])}
+    lines = [f"root locus on the design model at {dm.rpm:.0f} rpm (first two pairs; agb sign: e = r - y)",
+             "  Kp [V/m]    fn1 [Hz] fn2 [Hz]  zeta1  zeta2   (Kd = 0)"]
+    for i in np.unique(np.linspace(0, args.n - 1, 9).astype(int)):
+        lines.append(f"  {rl['kp'][i]:10.3g}  {wn_p[i, 0] / 2 / np.pi:8.1f} {wn_p[i, 1] / 2 / np.pi:8.1f}"
+                     f"  {z_p[i, 0]:6.3f} {z_p[i, 1]:6.3f}{'' if rl['kp_stable'][i] else '  unstable'}")
+    lines.append("  Kd [V s/m]  fn1 [Hz] fn2 [Hz]  zeta1  zeta2   (Kp = 0)")
+    for i in np.unique(np.linspace(0, args.n - 1, 6).astype(int)):
+        lines.append(f"  {rl['kd'][i]:10.3g}  {wn_d[i, 0] / 2 / np.pi:8.1f} {wn_d[i, 1] / 2 / np.pi:8.1f}"
+                     f"  {z_d[i, 0]:6.3f} {z_d[i, 1]:6.3f}{'' if rl['kd_stable'][i] else '  unstable'}")
+    if data["kp_first_unstable"] is not None:
+        lines.append(f"  Kp sweep unstable from Kp = {data['kp_first_unstable']:.3g} V/m "
+                     f"(-Kp B* exceeds the film stiffness: static divergence)")
+    figures = []
+    if not args.no_plot:
+        from agb_controller.root_locus import summary
+        pid = cp.floats("pid.kp", 2), cp.floats("pid.ki", 2), cp.floats("pid.kd", 2)
+        from agb_controller.root_locus import pid_discrete_matrix
+        zp = np.linalg.eigvals(pid_discrete_matrix(dm.F, dm.G, dm.Cr, *pid,
+                                                   cp.float("pid.derivative_cutoff", positive=True), dm.ts))
+        marks = {"PID (J4 gains)": summary(discrete_to_continuous(zp, dm.ts))["eigenvalues"],
+                 "LQR": summary(discrete_to_continuous(d.reg_poles, dm.ts))["eigenvalues"]}
+        figures.append(str(_plot(args.out, rl, dm, marks)))
+    return Result(data, "\n".join(lines), figures)
+
+
+def _plot(out, rl, dm, marks):
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    out.mkdir(parents=True, exist_ok=True)
+    path = out / "root_locus.png"
+    fig, ax = plt.subplots(figsize=(7.2, 6.0))
+    lam0 = rl["kp_tracks"][0]
+    for j, (mk, name) in enumerate(zip(("^", "s"), ("Initial (backward)", "Initial (forward)"))):
+        for sgn in (1, -1):
+            ax.plot(rl["kp_tracks"][:, j].real, sgn * rl["kp_tracks"][:, j].imag, "-", color="C0",
+                    lw=1.2, label="Kp increase (Kd = 0)" if j == 0 and sgn == 1 else None)
+            ax.plot(rl["kd_tracks"][:, j].real, sgn * rl["kd_tracks"][:, j].imag, "-", color="C3",
+                    lw=1.2, label="Kd increase (Kp = 0)" if j == 0 and sgn == 1 else None)
+            ax.plot(lam0[j].real, sgn * lam0[j].imag, mk, color="k", ms=7,
+                    label=name if sgn == 1 else None)
+    for (name, lam), c in zip(marks.items(), ("C2", "C4")):
+        ax.plot(lam.real, lam.imag, "x", color=c, ms=8, mew=2, label=name)
+        ax.plot(lam.real, -lam.imag, "x", color=c, ms=8, mew=2)
+    allre = np.concatenate([rl["kd_tracks"].real.ravel()] + [np.real(v) for v in marks.values()])
+    xl = (min(-450.0, np.nanmin(allre) * 1.1), 50.0)
+    yl = 1.25 * max(np.abs(lam0.imag).max(), 1.0)
+    for z in (0.04, 0.085, 0.13, 0.19, 0.26, 0.38, 0.54, 0.8):
+        r = np.linspace(0, 3 * yl, 2)
+        ax.plot(-z * r, np.sqrt(1 - z**2) * r, ":", color="0.6", lw=0.8)
+        ax.plot(-z * r, -np.sqrt(1 - z**2) * r, ":", color="0.6", lw=0.8)
+        x = max(xl[0] * 0.95, -z * yl / np.sqrt(1 - z**2))
+        ax.text(x, -x * np.sqrt(1 - z**2) / z * 0.98 if z > 0 else yl, f"{z:g}", fontsize=7, color="0.4")
+    ax.set_xlim(*xl)
+    ax.set_ylim(-yl, yl)
+    ax.set_xlabel("Real(λ) [1/s]")
+    ax.set_ylabel("Imag(λ) [rad/s]")
+    ax.grid(True, alpha=0.3)
+    ax.legend(fontsize=8, loc="center left")
+    ax.set_title(f"Root locus of the PD gains, design model at {dm.rpm:.0f} rpm (cf. J4 Fig. 4)\n"
+                 f"Kp 0 … {rl['kp'][-1]:.3g} V/m, Kd 0 … {rl['kd'][-1]:g} V s/m; dotted: damping ratio",
+                 fontsize=9)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return path
