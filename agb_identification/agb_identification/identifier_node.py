@@ -55,7 +55,8 @@ class IdentifierNode(Node):
         self.gap = float(gap) if gap is not None else load("bearing").float("bearing.clearance", positive=True)
         self.window = r.float("window", positive=True)
         self.opts = dict(
-            pre=r.int("pre_samples", lo=0), speed_tolerance=r.float("speed_tolerance", positive=True),
+            pre=r.int("pre_samples", lo=0), onset_threshold=r.float("onset_threshold", positive=True),
+            speed_tolerance=r.float("speed_tolerance", positive=True),
             amplitude_fraction=r.float("amplitude_fraction", positive=True),
             tol=f.float("tolerance", positive=True), max_iter=f.int("max_iterations", lo=1),
             symmetric_mass=f.bool("symmetric_mass"), band=tuple(f.floats("band", 2, positive=True)))

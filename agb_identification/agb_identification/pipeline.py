@@ -39,8 +39,10 @@ class StreamResult:
 
 def identify_stream(y, angle, omega, force, dt: float, *, window: float = 0.2, gap: float | None = None,
                     amplitude_fraction: float = 0.30, pre: int = 5, speed_tolerance: float = 0.01,
-                    min_reference: float = 0.02, **fit_kwargs) -> StreamResult:
-    """Identify from one continuous stream (arrays of equal length N; see module doc)."""
+                    min_reference: float = 0.02, onset_threshold: float = 0.05,
+                    **fit_kwargs) -> StreamResult:
+    """Identify from one continuous stream (arrays of equal length N; see module doc).
+    An impact starts where the force first exceeds ``onset_threshold`` of its peak."""
     y = np.asarray(y, float)
     angle = np.asarray(angle, float)
     omega = np.asarray(omega, float)
@@ -56,7 +58,7 @@ def identify_stream(y, angle, omega, force, dt: float, *, window: float = 0.2, g
             raise IdentificationError(f"the {name} record has non-finite samples")
     if not (window > 0):
         raise IdentificationError(f"window must be positive, got {window}")
-    onsets = impact_onsets(force)
+    onsets = impact_onsets(force, onset_threshold)
     if not onsets:
         raise IdentificationError("no impact force recorded (trigger a vertical and a horizontal impact)")
     dirs = [int(np.argmax(np.abs(force[k]))) for k in onsets]

@@ -68,7 +68,8 @@ def run(args) -> Result:
     gap = r.get_any("gap", None)
     gap = float(gap) if gap is not None else sim.clearance
     window = r.float("window", positive=True)
-    opts = dict(pre=r.int("pre_samples", lo=0), speed_tolerance=r.float("speed_tolerance", positive=True),
+    opts = dict(pre=r.int("pre_samples", lo=0), onset_threshold=r.float("onset_threshold", positive=True),
+                speed_tolerance=r.float("speed_tolerance", positive=True),
                 amplitude_fraction=r.float("amplitude_fraction", positive=True),
                 tol=f.float("tolerance", positive=True), max_iter=f.int("max_iterations", lo=1),
                 symmetric_mass=f.bool("symmetric_mass"), band=tuple(f.floats("band", 2, positive=True)))
