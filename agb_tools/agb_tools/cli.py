@@ -93,16 +93,21 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("agb: interrupted", file=sys.stderr)
         return 130
-    if getattr(args, "json", False):
-        doc = dict(result.data)
-        if result.figures:
-            doc["figures"] = result.figures
-        print(json.dumps(_jsonable(doc), indent=2))
-    else:
-        if result.text:
-            print(result.text.rstrip())
-        for fig in result.figures:
-            print(f"figure: {fig}")
+    try:
+        if getattr(args, "json", False):
+            doc = dict(result.data)
+            if result.figures:
+                doc["figures"] = result.figures
+            print(json.dumps(_jsonable(doc), indent=2))
+        else:
+            if result.text:
+                print(result.text.rstrip())
+            for fig in result.figures:
+                print(f"figure: {fig}")
+        sys.stdout.flush()
+    except BrokenPipeError:          # `agb ... | head`: the reader left, not an error
+        import os
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
     return 0
 
 
