@@ -192,3 +192,35 @@ def test_runup_through_the_critical_speeds():
     assert peaks["lqr"][0] < limit and not peaks["lqr"][1]
     assert peaks["lqr"][0] < 0.5 * peaks["off"][0]
     assert peaks["pid"][0] < limit
+
+
+def test_integral_action_tracks_a_reference_on_the_full_model(design):
+    """Sign of the law (u = -K x̂ + Ki zi, zi accumulating e = r - y): with a
+    1 um set-point on X the FULL 144-state model at 8,000 rpm (ideal actuator)
+    settles on it. Slowest regulator pole |z| = 0.987 (tau ~ 15 ms): 0.4 s is
+    ~26 time constants, so 1 % is a loose bound on what is left."""
+    fm = full_model(8000.0)
+    Fd, Gd = zoh(fm.A, fm.B, design.dm.ts)
+    r = np.array([1e-6, 0.0])
+    ctrl = StateFeedbackController(design, reference=r)
+    z = np.zeros(Fd.shape[0])
+    for _ in range(2000):
+        y = fm.C @ z
+        z = Fd @ z + Gd @ ctrl.update(r - y)
+    assert fm.C @ z == pytest.approx(r, abs=0.01 * 1e-6)
+
+
+def test_agb_control_cli(tmp_path, capsys):
+    import json
+
+    from agb_tools.cli import main
+    assert main(["control", "design", "--json", "--speeds", "8000", "--out", str(tmp_path)]) == 0
+    doc = json.loads(capsys.readouterr().out)
+    assert doc["stability_full_model"][0]["lqr"]["stable"]
+    assert doc["modes"]["zeta_ratio_lqr"][1] > 6
+    assert main(["control", "rootlocus", "--n", "21", "--out", str(tmp_path)]) == 0
+    assert (tmp_path / "root_locus.png").is_file()
+    capsys.readouterr()
+    assert main(["control", "design", "--speeds", "a:b"]) == 2
+    assert main(["control", "design", "--rpm", "20000", "--speeds", "none"]) == 2
+    assert main(["control", "design", "--set", "lqr.state_unit=-1", "--speeds", "none"]) == 2

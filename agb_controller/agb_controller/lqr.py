@@ -23,8 +23,12 @@ Design (once, at the design speed, J4: 8,000 rpm; applied at all speeds):
   where they are). agb reads the weights on states in units of s = 0.1 mm
   (config/controller.yaml explains the choice);
 * observer (eq. 24, predictor form): x̂(k+1) = F x̂ + G u + L (y - C x̂),
-  L by pole placement (``scipy.signal.place_poles`` on (Fᵀ, Cᵀ)) at the
-  z-plane poles [0.304 0.303 0.305 0.306 0.31 0.33 0.34 0.35].
+  L by pole placement (``scipy.signal.place_poles`` on (Fᵀ, Cᵀ)) at J4's
+  z-plane poles [0.304 0.303 0.305 0.306 0.31 0.33 0.34 0.35] raised to
+  ``lqr.observer_speed`` (s-plane scaling: z = p**a). agb uses a = 0.3
+  (z = 0.70 ... 0.73): with J4's poles as printed (a = 1, ~950 Hz observer
+  bandwidth) the reduced observer destabilises the full 144-state model
+  through its nearly undamped flexible modes (1.5-2.4 kHz) at every speed.
 
 :class:`StateFeedbackController` runs the law with the PID classes'
 interface: ``update(e) -> u``, ``reset()``, ``saturated``, output clamp

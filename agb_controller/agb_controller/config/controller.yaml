@@ -54,8 +54,8 @@ lqr:
   # (first-mode damping 0.066 -> 0.066); 1 mm gives x1.7; 0.1 mm (chosen) gives
   # first/second-mode damping x5.9 / x16 (J4: "more than six times"), |K| ~ 7e5 V/m
   # (the size of J4's PID gains), the regulator's fastest pole |Re s| ~ 610 1/s,
-  # about 9x slower than the slowest observer pole (J4: "at least 10 times").
-  # Smaller units stiffen the modes and crowd the observer (20 um: x1 on mode 1).
+  # about 9x slower than J4's slowest observer pole (J4: "at least 10 times"; but
+  # see observer_speed). Smaller units stiffen the modes (20 um: x1 on mode 1).
   state_unit: 1.0e-4
   # z-plane observer poles, J4 sec. 3.1.2 (Ts = 0.2 ms: s = ln(z)/Ts = -5,250 ... -5,970 1/s)
   observer_poles: [0.304, 0.303, 0.305, 0.306, 0.31, 0.33, 0.34, 0.35]

@@ -1,0 +1,73 @@
+"""Benchmark of the LQR design and controller step: python bench/bench_lqr.py
+
+Pins BLAS/OpenMP threads to 1 before numpy is imported, then reports
+  * the one-off import of python-control (dominates a cold controller start),
+  * the design pieces: rotor model + cached bearing table, 144-state eigen-
+    decomposition + reduction + ZOH, dlqr + observer placement (median of
+    repeats, the in-process memo bypassed),
+  * one ``StateFeedbackController.update`` (the per-sample cost at 5 kHz).
+"""
+from __future__ import annotations
+
+import os
+
+for _v in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ[_v] = "1"
+
+import sys  # noqa: E402
+import time  # noqa: E402
+from pathlib import Path  # noqa: E402
+
+root = Path(__file__).resolve().parents[1]
+for pkg in ("agb_plant_sim", "agb_controller", "agb_tools"):
+    sys.path.insert(0, str(root / pkg))
+
+import numpy as np  # noqa: E402
+
+
+def median_time(fn, repeats):
+    fn()
+    ts = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        fn()
+        ts.append(time.perf_counter() - t0)
+    return float(np.median(ts))
+
+
+def main():
+    t0 = time.perf_counter()
+    import control  # noqa: F401
+    t_import = time.perf_counter() - t0
+    from agb_controller import design_model as dmod
+    from agb_controller.lqr import StateFeedbackController, design_lqr
+    from agb_plant_sim.params import load
+
+    plant = load("plant")
+
+    def ctx():
+        dmod._CONTEXTS.clear()
+        dmod._context(plant)
+
+    t_ctx = median_time(ctx, 5)
+    t_red = median_time(lambda: dmod.design_model(plant_params=plant), 5)
+    dm = dmod.design_model(plant_params=plant)
+    t_lqr = median_time(lambda: design_lqr(dm, observer_speed=0.3), 5)
+    c = StateFeedbackController(design_lqr(dm, observer_speed=0.3))
+    rng = np.random.default_rng(0)
+    es = rng.normal(0, 1e-6, (5000, 2))
+
+    def steps():
+        for e in es:
+            c.update(e)
+
+    t_step = median_time(steps, 3) / len(es)
+    print(f"import control          : {t_import * 1e3:8.1f} ms (once per process)")
+    print(f"rotor model + table     : {t_ctx * 1e3:8.1f} ms (bearing table from the disk cache)")
+    print(f"eig + reduction + ZOH   : {t_red * 1e3:8.1f} ms")
+    print(f"dlqr + observer placing : {t_lqr * 1e3:8.1f} ms")
+    print(f"controller update       : {t_step * 1e6:8.1f} us per sample (budget 200 us)")
+
+
+if __name__ == "__main__":
+    main()
