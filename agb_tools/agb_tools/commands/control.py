@@ -48,7 +48,7 @@ def register(sub, common):
 
     r = ss.add_parser("rootlocus", parents=[common], help="root locus of the PID gains (J4 Fig. 4), PNG")
     shared(r)
-    r.add_argument("--kp-max", type=float, default=-4e6, help="end of the Kp sweep [V/m] (default -4e6, J4)")
+    r.add_argument("--kp-max", type=float, default=-4e6, help="end of the Kp sweep [V/m] (default -4e6, J4; negative values as --kp-max=-1e6)")
     r.add_argument("--kd-max", type=float, default=250.0, help="end of the Kd sweep [V s/m] (default 250, J4)")
     r.add_argument("--n", type=int, default=201, help="points per sweep (default 201)")
     r.add_argument("--no-plot", action="store_true", help="skip the PNG")
