@@ -5,7 +5,7 @@
   measurement with the same step index, and ``controller_status``
   (agb_msgs/ControllerStatus) every ``status_every`` measurements and
   whenever the watchdog trips;
-* service ``set_mode`` (agb_msgs/SetControllerMode): off | p | pid.
+* service ``set_mode`` (agb_msgs/SetControllerMode): off | p | pid | lqr.
 
 A non-finite measurement is rejected (counted in the status) and answered
 with the previous command so a lock-stepped plant keeps going. If no

@@ -29,7 +29,7 @@ RECORDED = {
 
 @dataclass
 class RunupConfig:
-    mode: str = "pid"                 # controller mode: off | p | pid
+    mode: str = "pid"                 # controller mode: off | p | pid | lqr
     start_rpm: float = 1000.0
     end_rpm: float = 11000.0
     rate_rpm_s: float = 4000.0        # ramp rate

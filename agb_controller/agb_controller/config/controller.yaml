@@ -18,7 +18,7 @@
 # Seen and left alone: J4's KiX = KiY = -7e2 V/(m s) has the sign of Kp, so on a
 # quasi-static actuator it integrates toward larger offsets (a real pole near
 # +B* |Ki| / k_film, about +0.01 1/s: invisible in seconds-long runs).
-mode: pid                 # off | p | pid  (lqr: not yet available)
+mode: pid                 # off | p | pid | lqr
 sample_time: 2.0e-4       # [s] Ts = 0.2 ms, dSPACE DS1104 (J4 sec. 3)
 output_limit: 5.0         # [V] |ux|, |uy| <= 5 V: the 5 V bias +/- 5 V spans the 0-10 V piezo range (thesis sec. 2.2.4)
 watchdog: 0.05            # [s] wall time without a measurement before the status reports the watchdog (assumed)
