@@ -3,12 +3,26 @@ from __future__ import annotations
 
 from pathlib import Path
 
-import matplotlib
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
 
-__all__ = ["runup_envelope_figure"]
+def _pyplot():
+    """pyplot with the Agg backend, imported on first use (keeps `agb` start-up fast)."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    return plt
+
+__all__ = ["runup_envelope_figure", "save_figure"]
+
+
+def save_figure(fig, path, dpi: int = 120) -> str:
+    """Lay out, write (creating the folder) and close a figure; returns the path."""
+    path = Path(path)
+    fig.tight_layout()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=dpi)
+    _pyplot().close(fig)
+    return str(path)
 
 _STYLE = {"off": dict(color="0.35", ls="--"), "p": dict(color="tab:orange"),
           "pid": dict(color="tab:blue"), "lqr": dict(color="tab:green")}
@@ -17,7 +31,7 @@ _STYLE = {"off": dict(color="0.35", ls="--"), "p": dict(color="tab:orange"),
 def runup_envelope_figure(curves: dict, limit: float, path: str | Path, title: str = "") -> str:
     """Run-up envelope (J4 Fig. 9 style): peak radial disc displacement and
     1X amplitude against speed, one line per controller mode."""
-    fig, (ax1, ax2) = plt.subplots(2, 1, figsize=(8, 7), sharex=True)
+    fig, (ax1, ax2) = _pyplot().subplots(2, 1, figsize=(8, 7), sharex=True)
     for mode, c in curves.items():
         st = _STYLE.get(mode, {})
         ax1.plot(c["envelope"]["rpm"], c["envelope"]["peak"] * 1e6, label=mode, **st)
@@ -32,9 +46,4 @@ def runup_envelope_figure(curves: dict, limit: float, path: str | Path, title: s
         ax.grid(True, alpha=0.3)
         ax.legend(fontsize=8)
     ax1.set_title(title or "Unbalance run-up at the disc")
-    fig.tight_layout()
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-    return str(path)
+    return save_figure(fig, path)

@@ -17,6 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from agb_plant_sim.params import load
+from agb_tools.figures import save_figure
 from agb_tools.cli import Result, UserError
 
 
@@ -144,10 +145,7 @@ def plot_pressure(s, gb, path: Path) -> str:
     ax.set_ylabel("z [mm]")
     ax.set_title(f"MRE pressure: e = ({s.eX * 1e6:.1f}, {s.eY * 1e6:.1f}) um, {s.omega * 30 / np.pi:.0f} rpm, "
                  f"F = ({s.force[0]:.1f}, {s.force[1]:.1f}) N", fontsize=9)
-    fig.tight_layout()
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
+    save_figure(fig, path, dpi=120)
     return str(path)
 
 
@@ -224,11 +222,8 @@ def cmd_table(args) -> Result:
             a.set_ylabel(yl)
             a.grid(alpha=0.3)
             a.legend(fontsize=6)
-        fig.tight_layout()
         out = Path(args.out) / "bearing_table.png"
-        out.parent.mkdir(parents=True, exist_ok=True)
-        fig.savefig(out, dpi=110)
-        plt.close(fig)
+        save_figure(fig, out, dpi=110)
         figs.append(str(out))
     return Result(tab.to_dict(), "\n".join(lines), figs)
 
@@ -271,11 +266,8 @@ def cmd_equilibrium(args) -> Result:
         ax.set_title("journal equilibrium (cf. thesis Fig. 4.1, J1 Fig. 18)", fontsize=9)
         ax.grid(alpha=0.3)
         ax.legend()
-        fig.tight_layout()
         out = Path(args.out) / "bearing_equilibrium.png"
-        out.parent.mkdir(parents=True, exist_ok=True)
-        fig.savefig(out, dpi=120)
-        plt.close(fig)
+        save_figure(fig, out, dpi=120)
         figs.append(str(out))
     return Result({"points": rows}, "\n".join(lines), figs)
 
@@ -305,10 +297,7 @@ def cmd_cd(args) -> Result:
         ax.set_title("thesis eq. 3.8, e/h in percent (cf. Fig. 3.3)", fontsize=9)
         ax.grid(alpha=0.3)
         ax.legend()
-        fig.tight_layout()
         out = Path(args.out) / "bearing_cd.png"
-        out.parent.mkdir(parents=True, exist_ok=True)
-        fig.savefig(out, dpi=120)
-        plt.close(fig)
+        save_figure(fig, out, dpi=120)
         figs.append(str(out))
     return Result({"e_over_h": e / 100, "cd": {str(v): c for v, c in curves.items()}}, "\n".join(lines), figs)

@@ -25,6 +25,7 @@ import time
 
 import numpy as np
 
+from agb_tools.figures import save_figure
 from agb_tools.cli import Result, UserError
 
 
@@ -292,7 +293,5 @@ def _plot(out, rl, dm, marks):
     ax.set_title(f"Root locus of the PD gains, design model at {dm.rpm:.0f} rpm (cf. J4 Fig. 4)\n"
                  f"Kp 0 … {rl['kp'][-1]:.3g} V/m, Kd 0 … {rl['kd'][-1]:g} V s/m; dotted: damping ratio",
                  fontsize=9)
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
+    save_figure(fig, path, dpi=120)
     return path

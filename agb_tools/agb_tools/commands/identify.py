@@ -20,6 +20,7 @@ import math
 import numpy as np
 
 from agb_plant_sim.params import load
+from agb_tools.figures import save_figure
 from agb_tools.cli import Result, UserError
 
 
@@ -166,7 +167,5 @@ def _plot(out, runs, dt):
     for ax in axes[-1]:
         ax.set_xlabel("Time after impact [ms]", fontsize=8)
     fig.suptitle("Impact responses, measured vs identified model (cf. J2 Figs. 7-8)", fontsize=10)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    save_figure(fig, path, dpi=110)
     return path

@@ -16,6 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
+from agb_tools.figures import save_figure
 from agb_tools.cli import Result, UserError
 
 RPM = 2 * np.pi / 60
@@ -207,9 +208,7 @@ def _plot_campbell(c, out: Path) -> Path:
     ax.grid(alpha=0.3)
     ax.legend(loc="upper left")
     path = out / "rotor_campbell.png"
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
+    save_figure(fig, path, dpi=120)
     return path
 
 
@@ -265,7 +264,5 @@ def _plot_unbalance(u, out: Path, me, node) -> Path:
     a2.set_xlabel("spin speed [rpm]")
     a2.grid(alpha=0.3)
     path = out / "rotor_unbalance.png"
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
+    save_figure(fig, path, dpi=120)
     return path

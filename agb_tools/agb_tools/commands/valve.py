@@ -10,6 +10,7 @@ from __future__ import annotations
 import numpy as np
 
 from agb_plant_sim.params import load
+from agb_tools.figures import save_figure
 from agb_tools.cli import Result
 
 
@@ -113,7 +114,5 @@ def _plot(out, prm, ol, cl, w_ol, w_cl):
     ins.set_ylabel("Input [V]", fontsize=7)
     ins.tick_params(labelsize=6)
     ax.set_title("Piezo valve hysteresis (cf. thesis Fig. 2.9), model")
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
+    save_figure(fig, path, dpi=120)
     return path
