@@ -91,6 +91,9 @@ def test_agb_runup_cli_json(tmp_path):
     doc = json.loads(r.stdout)
     assert doc["modes"]["pid"]["steps"] > 1000
     assert (tmp_path / "runup_envelope.png").stat().st_size > 10_000
+    assert (tmp_path / "waterfall_pid.png").stat().st_size > 10_000
+    # a linear rotor excited by unbalance only: the waterfall is 1X (thesis Figs. 4.7-4.8)
+    assert doc["modes"]["pid"]["waterfall_1x_energy_share"] > 0.9
     assert (tmp_path / "bags" / "runup_pid" / "metadata.yaml").exists()
 
 
@@ -98,3 +101,17 @@ def test_agb_runup_cli_rejects_bad_speeds(tmp_path):
     r = subprocess.run([sys.executable, "-m", "agb_tools.cli", "runup", "--to", "nan", "--out", str(tmp_path)],
                        capture_output=True, text=True, timeout=60)
     assert r.returncode == 2 and "--to" in r.stderr and "Traceback" not in r.stderr
+
+
+def test_waterfall_finds_a_tone_at_its_frequency():
+    """The waterfall's spectrum of a 1X tone peaks at the running frequency
+    with the tone's amplitude (Hann window, amplitude-corrected)."""
+    import numpy as np
+    from agb_tools.analysis import waterfall
+    dt, f = 2e-4, 125.0
+    t = np.arange(0, 1.0, dt)
+    a = {"x": 3e-6 * np.sin(2 * np.pi * f * t), "omega": np.full(t.size, 2 * np.pi * f)}
+    wf = waterfall(a, dt, window=0.1)
+    i = wf["amp"].argmax(axis=1)
+    assert np.allclose(wf["freq_hz"][i], f, atol=2.5)          # zero-padded bin spacing 2.5 Hz
+    assert np.allclose(wf["amp"].max(axis=1), 3e-6, rtol=0.02)  # scalloping < 2 % at 4x padding

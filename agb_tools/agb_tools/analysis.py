@@ -15,7 +15,7 @@ import numpy as np
 
 from agb_tools.bag import fields, read_bag
 
-__all__ = ["runup_arrays", "synchronous_amplitude", "envelope", "amplitude_at"]
+__all__ = ["runup_arrays", "synchronous_amplitude", "envelope", "amplitude_at", "waterfall"]
 
 
 def runup_arrays(bag: str | Path, namespace: str = "/agb") -> dict[str, np.ndarray]:
@@ -63,3 +63,25 @@ def amplitude_at(curve_rpm: np.ndarray, curve_val: np.ndarray, rpm: float) -> fl
     """Value of a speed-resolved curve at ``rpm`` (linear interpolation)."""
     order = np.argsort(curve_rpm)
     return float(np.interp(rpm, curve_rpm[order], curve_val[order]))
+
+
+def waterfall(a: dict[str, np.ndarray], dt: float, window: float = 0.05, fmax: float = 600.0,
+              axis: str = "x") -> dict[str, np.ndarray]:
+    """Spectra of one axis over consecutive windows of ``window`` seconds
+    (Hann-windowed, amplitude-corrected, zero-padded to 4x): the waterfall of
+    thesis Figs. 4.7-4.8. Returns ``rpm`` (n,), ``freq_hz`` (m,) and ``amp``
+    (n, m) in metres."""
+    n = max(16, int(round(window / dt)))
+    sig = a[axis]
+    nwin = len(sig) // n
+    if nwin < 1:
+        raise ValueError(f"record of {len(sig)} samples is shorter than one {window} s window")
+    w = np.hanning(n)
+    nfft = 4 * n
+    f = np.fft.rfftfreq(nfft, dt)
+    keep = f <= fmax
+    segs = sig[:nwin * n].reshape(nwin, n)
+    segs = segs - segs.mean(axis=1, keepdims=True)
+    amp = 2 * np.abs(np.fft.rfft(segs * w, nfft, axis=1)) / w.sum()
+    rpm = a["omega"][:nwin * n].reshape(nwin, n).mean(axis=1) * 60 / (2 * math.pi)
+    return {"rpm": rpm, "freq_hz": f[keep], "amp": amp[:, keep]}

@@ -12,7 +12,7 @@ def _pyplot():
     import matplotlib.pyplot as plt
     return plt
 
-__all__ = ["runup_envelope_figure", "save_figure"]
+__all__ = ["runup_envelope_figure", "waterfall_figure", "save_figure"]
 
 
 def save_figure(fig, path, dpi: int = 120) -> str:
@@ -46,4 +46,27 @@ def runup_envelope_figure(curves: dict, limit: float, path: str | Path, title: s
         ax.grid(True, alpha=0.3)
         ax.legend(fontsize=8)
     ax1.set_title(title or "Unbalance run-up at the disc")
+    return save_figure(fig, path)
+
+
+def waterfall_figure(wf: dict, path: str | Path, title: str = "") -> str:
+    """Waterfall (thesis Figs. 4.7-4.8): spectrum lines stacked by speed, with
+    the 1X and 2X orders."""
+    import numpy as np
+    plt = _pyplot()
+    fig, ax = plt.subplots(figsize=(8, 6))
+    amp = wf["amp"] * 1e6
+    scale = 0.9 * np.diff(wf["rpm"]).mean() * 3 / max(amp.max(), 1e-12) if len(wf["rpm"]) > 1 else 1.0
+    step = max(1, len(wf["rpm"]) // 40)
+    for i in range(0, len(wf["rpm"]), step):
+        ax.plot(wf["freq_hz"], wf["rpm"][i] + scale * amp[i], color="tab:blue", lw=0.7)
+    r = np.array([wf["rpm"].min(), wf["rpm"].max()])
+    ax.plot(r / 60, r, "k--", lw=0.8, label="1X")
+    ax.plot(2 * r / 60, r, "k:", lw=0.8, label="2X")
+    ax.set_xlim(0, wf["freq_hz"].max())
+    ax.set_xlabel("frequency [Hz]")
+    ax.set_ylabel("rotor speed [rpm]  (lines: amplitude, %.2g rpm per um)" % scale)
+    ax.set_title(title or "Waterfall of the vertical disc displacement")
+    ax.legend(loc="lower right")
+    ax.grid(alpha=0.3)
     return save_figure(fig, path)
