@@ -115,3 +115,26 @@ def test_waterfall_finds_a_tone_at_its_frequency():
     i = wf["amp"].argmax(axis=1)
     assert np.allclose(wf["freq_hz"][i], f, atol=2.5)          # zero-padded bin spacing 2.5 Hz
     assert np.allclose(wf["amp"].max(axis=1), 3e-6, rtol=0.02)  # scalloping < 2 % at 4x padding
+
+
+def test_interrupted_runup_leaves_a_complete_bag(tmp_path):
+    """Ctrl-C in the middle of a run-up: `agb` stops with status 130 and a
+    one-line message, and the bag written so far is closed and readable."""
+    import os
+    import signal
+    import time
+    proc = subprocess.Popen([sys.executable, "-m", "agb_tools", "runup", "--modes", "off", "--quiet",
+                             "--out", str(tmp_path)], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                            text=True, env=dict(os.environ))
+    mcap = tmp_path / "bags" / "runup_off" / "runup_off.mcap"
+    deadline = time.monotonic() + 120
+    while not mcap.exists() and time.monotonic() < deadline and proc.poll() is None:
+        time.sleep(0.05)
+    time.sleep(1.0)                                  # let it record a few thousand steps
+    proc.send_signal(signal.SIGINT)
+    out, err = proc.communicate(timeout=60)
+    assert proc.returncode == 130, err
+    assert "interrupted" in err and "Traceback" not in err
+    msgs = read_bag(tmp_path / "bags" / "runup_off")["/agb/displacement"]
+    steps = [m.step for _, m in msgs]
+    assert len(steps) > 100 and steps == list(range(steps[0], steps[0] + len(steps)))
