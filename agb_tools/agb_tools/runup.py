@@ -55,6 +55,34 @@ class RunupResult:
     missed_commands: int
 
 
+class _StopOnSignal:
+    """SIGINT/SIGTERM set ``signum`` instead of interrupting a callback half-way
+    (the events executor turns an exception raised inside its C++ loop into an
+    opaque RuntimeError); the run loop then stops cleanly and the bag is closed."""
+
+    def __enter__(self):
+        import signal
+        import threading
+        self.signum = None
+        self._old = {}
+        if threading.current_thread() is threading.main_thread():
+            for sig in (signal.SIGINT, signal.SIGTERM):
+                self._old[sig] = signal.getsignal(sig)
+                signal.signal(sig, self._handler)
+        return self
+
+    def _handler(self, signum, frame):
+        self.signum = signum
+
+    def __exit__(self, *exc):
+        import signal
+        for sig, old in self._old.items():
+            if old is None:        # installed outside Python (rclpy): fall back to the default
+                old = signal.default_int_handler if sig == signal.SIGINT else signal.SIG_DFL
+            signal.signal(sig, old)
+        return False
+
+
 def _executor(ctx):
     """The events executor (about 10x faster round trips here, see
     ROS_ENV.md) unless AGB_EXECUTOR=single asks for the SingleThreadedExecutor."""
@@ -121,14 +149,17 @@ def run_runup(cfg: RunupConfig, progress=None) -> RunupResult:
         next_report = 0.0
         # the plant publishes step 0 before the others subscribe: re-kick it
         plant._publish()
-        while ctx.ok() and not runup.done and not plant.done:
-            ex.spin_once(timeout_sec=0.05)
-            frac = plant.sim.k * plant.dt / duration
-            if progress is not None and frac >= next_report:
-                progress(min(frac, 1.0), f"{cfg.mode}: t = {plant.sim.k * plant.dt:6.3f} s, "
-                         f"{plant.sim.omega * 60 / (2 * math.pi):7.0f} rpm, "
-                         f"max |r| = {runup.max_radius * 1e6:6.1f} um")
-                next_report += 0.05
+        with _StopOnSignal() as stop:
+            while ctx.ok() and not runup.done and not plant.done and not stop.signum:
+                ex.spin_once(timeout_sec=0.05)
+                frac = plant.sim.k * plant.dt / duration
+                if progress is not None and frac >= next_report:
+                    progress(min(frac, 1.0), f"{cfg.mode}: t = {plant.sim.k * plant.dt:6.3f} s, "
+                             f"{plant.sim.omega * 60 / (2 * math.pi):7.0f} rpm, "
+                             f"max |r| = {runup.max_radius * 1e6:6.1f} um")
+                    next_report += 0.05
+        if stop.signum:
+            raise KeyboardInterrupt     # after the finally below has closed the bag
         wall = time.monotonic() - t0
         return RunupResult(bag=Path(cfg.bag), mode=cfg.mode, steps=plant.sim.k,
                            sim_time=plant.sim.k * plant.dt, wall_time=wall,
