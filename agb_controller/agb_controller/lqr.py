@@ -163,7 +163,7 @@ def full_closed_loop_matrix(d: LQRDesign, Fd, Gd, Cd):
     another speed) with the reduced observer and integral: states
     [z, zi, x̂] (no saturation)."""
     F, G, C = d.dm.F, d.dm.G, d.dm.Cr
-    N, n = Fd.shape[0], F.shape[0]
+    n = F.shape[0]
     Z = np.zeros
     return np.block([[Fd, Gd @ d.Ki, -Gd @ d.K],
                      [-Cd, np.eye(2), Z((2, n))],
