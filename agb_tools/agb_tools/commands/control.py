@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import math
 import time
+from pathlib import Path
 
 import numpy as np
 
@@ -54,6 +55,68 @@ def register(sub, common):
     r.add_argument("--n", type=int, default=201, help="points per sweep (default 201)")
     r.add_argument("--no-plot", action="store_true", help="skip the PNG")
     r.set_defaults(func=cmd_rootlocus)
+
+    f = ss.add_parser("frf", parents=[common],
+                      help="horizontal FRF to a disc force for a sweep of J3's P gain (J3 Figs. 13-14), PNG")
+    f.add_argument("--rpm", type=float, default=2000.0, help="speed [rpm] (default 2000, J3)")
+    f.add_argument("--pressure", type=float, default=7.0, help="supply pressure [bar abs] (default 7, J3)")
+    f.add_argument("--kp", default="0,-0.5e5,-1e5,-1.5e5,-2e5",
+                   help="P gains in agb's sign [V/m] (J3's +0.5e5 is -0.5e5 here); default J3's sweep")
+    f.add_argument("--valve-slope", type=float, default=None,
+                   help="include the piezo valves' small-signal dynamics at this stack slope [V/V] "
+                        "(0.605 for minor loops, 1.0 on average); default: quasi-static B*")
+    f.add_argument("--fmin", type=float, default=50.0)
+    f.add_argument("--fmax", type=float, default=400.0)
+    f.add_argument("--no-plot", action="store_true", help="skip the PNG")
+    f.set_defaults(func=cmd_frf)
+
+
+def cmd_frf(args) -> Result:
+    import math
+
+    from agb_controller.frf import closed_loop_frf, p_controller_tf
+    from agb_plant_sim.params import load
+
+    try:
+        kps = [float(k) for k in args.kp.split(",") if k.strip()]
+    except ValueError:
+        raise UserError(f"--kp: expected comma-separated numbers, got {args.kp!r}") from None
+    vals = [args.rpm, args.pressure, args.fmin, args.fmax] + kps
+    if not all(math.isfinite(v) for v in vals) or not (0 <= args.rpm <= 12000):
+        raise UserError("--rpm must lie in 0..12000 and all numbers be finite")
+    if args.pressure <= 1.013 or not (0 < args.fmin < args.fmax):
+        raise UserError("need --pressure above ambient [bar abs] and 0 < --fmin < --fmax")
+    cp = load("controller", args.overrides)
+    ts, cutoff = cp.float("sample_time", positive=True), cp.float("p.cutoff", positive=True)
+    pp = load("plant", [f"fe_linear.bearing_overrides=['injection.supply_pressure={args.pressure * 1e5}']"])
+    freqs = np.linspace(args.fmin, args.fmax, 351)
+    curves, lines = {}, [f"horizontal FRF |Y/Fy| at {args.rpm:.0f} rpm, {args.pressure:g} bar, P control "
+                         f"(low-pass {cutoff:g} Hz), valves: "
+                         + ("quasi-static B*" if args.valve_slope is None else f"small-signal, slope {args.valve_slope}")]
+    for kp in kps:
+        ctrl = None if kp == 0 else (lambda z, kp=kp: p_controller_tf(z, [kp, kp], cutoff, ts))
+        r = closed_loop_frf(args.rpm, freqs, ctrl, pp, ts, args.valve_slope)
+        a = np.abs(r["H"][:, 1, 1])
+        i = int(a.argmax())
+        curves[kp] = a
+        lines.append(f"  Kp = {kp:10.3g} V/m: peak {a[i] * 1e3:.4f} mm/N at {freqs[i]:.0f} Hz")
+    figs = []
+    if not args.no_plot:
+        from agb_tools.figures import _pyplot
+        plt = _pyplot()
+        fig, ax = plt.subplots(figsize=(7, 4.5))
+        for kp, a in curves.items():
+            ax.plot(freqs, a * 1e3, label="no control" if kp == 0 else f"Kp = {kp:.2g} V/m (J3: {-kp:.2g})")
+        ax.set_xlabel("frequency [Hz]")
+        ax.set_ylabel("amplitude [mm/N]")
+        ax.set_title(f"Horizontal FRF, {args.rpm:.0f} rpm, {args.pressure:g} bar (cf. J3 Figs. 13-14, thesis Fig. 4.4)",
+                     fontsize=9)
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=8)
+        figs.append(save_figure(fig, Path(args.out) / "frf_kp_sweep.png"))
+    return Result({"freqs_hz": freqs, "amplitude_m_per_N": {str(k): v for k, v in curves.items()},
+                   "rpm": args.rpm, "pressure_bar": args.pressure, "valve_slope": args.valve_slope},
+                  "\n".join(lines), figs)
 
 
 def _params(args):

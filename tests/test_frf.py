@@ -1,0 +1,84 @@
+"""Closed-loop FRF to a disc force (agb_controller/frf.py): checked against the
+continuous-time model and against the time-domain simulation, then J3's
+trend for the P gain (Figs. 13-14, thesis Fig. 4.4)."""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from agb_controller.frf import closed_loop_frf, p_controller_tf, valve_tf
+from agb_controller.pid import PController
+from agb_plant_sim.params import load
+from agb_plant_sim.plant import PlantSimulation
+
+J3 = ["fe_linear.bearing_overrides=['injection.supply_pressure=7.0e5']"]
+TS = 2e-4
+
+
+@pytest.fixture(scope="module")
+def pp():
+    return load("plant", J3)
+
+
+def test_open_loop_matches_the_continuous_model(pp):
+    """Below 100 Hz (ωTs < 0.13) the ZOH response of a force held per sample
+    equals the continuous C (jωI - A)^-1 E within the hold's half-sample delay
+    (|1 - e^{-jωTs/2}| ~ 6 %); magnitudes agree to (ωTs)²/24 < 0.1 %."""
+    from agb_controller.design_model import full_model
+    fm = full_model(2000.0, pp)
+    f = 80.0
+    Hd = closed_loop_frf(2000.0, [f], None, pp, TS)["H"][0]
+    w = 2 * math.pi * f
+    Hc = fm.C @ np.linalg.solve(1j * w * np.eye(fm.A.shape[0]) - fm.A, fm.E)
+    assert np.abs(Hd) == pytest.approx(np.abs(Hc), rel=1e-3)
+
+
+def test_closed_loop_frf_matches_the_time_domain_simulation(pp):
+    """A sinusoidal disc force through the simulated plant (ideal valves) in
+    closed loop with the P controller settles to |H(f)| F0."""
+    kp, cutoff, f, f0 = -1.0e5, 1.0e4, 120.0, 1.0
+    H = closed_loop_frf(2000.0, [f], lambda z: p_controller_tf(z, [kp, kp], cutoff, TS), pp, TS)["H"][0]
+    sim = PlantSimulation(load("plant", [*J3, "fe_linear.valves=false", "unbalance.me=0.0"]))
+    sim.omega = sim.omega_target = 2000 * math.pi / 30
+    ctrl = PController([kp, kp], cutoff, TS, limit=1e9)
+    y = np.zeros(2)
+    n = int(1.5 / TS)                       # > 10 decay times of the least damped closed-loop mode
+    ys = np.empty(n)
+    for k in range(n):
+        u = ctrl.update(-y)
+        m = sim.step(u, (0.0, f0 * math.sin(2 * math.pi * f * k * TS)))
+        y = np.array([m["x"], m["y"]])
+        ys[k] = y[1]
+    tail = ys[-int(0.25 / TS):]
+    amp = 0.5 * (tail.max() - tail.min())
+    # the force is sampled at the start of each step and held: the simulated
+    # input is the ZOH of the sinusoid the FRF assumes; the sampled peak of a
+    # 42-samples-per-period sinusoid is within 0.3 % of its amplitude
+    assert amp == pytest.approx(abs(H[1, 1]) * f0, rel=0.01)
+
+
+def test_j3_trend_p_gain_softens_and_damps(pp):
+    """J3 / thesis Fig. 4.4 at 2,000 rpm, 7 bar: raising the P gain (J3's
+    +0.5e5 ... +2e5 V/m, agb's negative) lowers the natural frequency (film
+    softening) and the resonance peak (more damping)."""
+    freqs = np.linspace(50, 400, 351)
+    peaks, fpk = [], []
+    for kp in [0.0, -0.5e5, -1e5, -1.5e5, -2e5]:
+        ctrl = None if kp == 0 else (lambda z, kp=kp: p_controller_tf(z, [kp, kp], 1e4, TS))
+        a = np.abs(closed_loop_frf(2000.0, freqs, ctrl, pp, TS)["H"][:, 1, 1])
+        peaks.append(a.max())
+        fpk.append(freqs[a.argmax()])
+    assert np.all(np.diff(peaks) < 0) and np.all(np.diff(fpk) < 0)
+    assert peaks[-1] < 0.5 * peaks[0]
+    # order of magnitude of thesis Fig. 4.4 (0.005-0.04 mm/N): open loop 0.021 mm/N here
+    assert 5e-6 < peaks[0] < 4e-5
+
+
+def test_valve_small_signal_model():
+    """The linearised valve: unit static gain with the feed-forward when the
+    stack slope is 1, and its poles are the local loop's (piezo_valve)."""
+    assert valve_tf(1.0, 1.0) == pytest.approx(1.0, rel=1e-12)
+    lag = valve_tf(np.exp(2j * math.pi * 150 * TS), 0.605)
+    assert abs(lag) < 1 and np.angle(lag) < 0           # a lag at the first modes
