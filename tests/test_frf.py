@@ -82,3 +82,76 @@ def test_valve_small_signal_model():
     assert valve_tf(1.0, 1.0) == pytest.approx(1.0, rel=1e-12)
     lag = valve_tf(np.exp(2j * math.pi * 150 * TS), 0.605)
     assert abs(lag) < 1 and np.angle(lag) < 0           # a lag at the first modes
+
+
+def _settled_amplitude(ctrl, plant_ov, f, axis, f0=1.0, rpm=0.0, seconds=1.5):
+    sim = PlantSimulation(load("plant", [*plant_ov, "fe_linear.valves=false", "unbalance.me=0.0"]))
+    sim.omega = sim.omega_target = rpm * math.pi / 30
+    y = np.zeros(2)
+    n = int(seconds / TS)
+    ys = np.empty(n)
+    for k in range(n):
+        u = ctrl.update(-y)
+        fk = f0 * math.sin(2 * math.pi * f * k * TS)
+        m = sim.step(u, (fk, 0.0) if axis == 0 else (0.0, fk))
+        y = np.array([m["x"], m["y"]])
+        ys[k] = y[axis]
+    tail = ys[-int(0.25 / TS):]
+    return 0.5 * (tail.max() - tail.min())
+
+
+def test_lqr_frf_matches_the_time_domain_simulation():
+    """The observer-based compensator's C(z) (derived, not simulated) gives the
+    same settled response as the StateFeedbackController stepped with the plant."""
+    from agb_controller.lqr import design_from_params
+    from agb_controller.pid import build_controller
+    from agb_controller.frf import lqr_controller_tf
+    d = design_from_params()
+    f = 130.0
+    H = closed_loop_frf(0.0, [f], lambda z: lqr_controller_tf(z, d), None, TS)["H"][0]
+    amp = _settled_amplitude(build_controller("lqr"), [], f, axis=0)
+    assert amp == pytest.approx(abs(H[0, 0]), rel=0.01)
+
+
+def test_j4_fig6_pid_and_lqr_damp_the_impulse_response():
+    """J4 Fig. 6 (0 rpm, impulse FRF, open vs closed loop): "both control
+    strategies effectively and significantly increase the damping".
+    Here: the LQR halves the resonance peak in both directions; J4's PID lowers
+    the vertical one (6.9 -> 5.3 um/N), but in Y its KpY = -0.34e6 V/m times
+    B*yy ~ 6.3 N/V removes ~2.1e6 of the film's ~3.3e6 N/m, so the softened
+    horizontal mode drops to ~36 Hz with a higher peak (9.3 um/N): J4's PID
+    is tuned for a larger film stiffness than this model's at 4 bar (noted)."""
+    from agb_controller.frf import lqr_controller_tf, pid_controller_tf
+    from agb_controller.lqr import design_from_params
+    cp = load("controller")
+    g = cp.section("pid")
+
+    def pid(z):
+        return pid_controller_tf(z, g.floats("kp", 2), g.floats("ki", 2), g.floats("kd", 2),
+                                 g.float("derivative_cutoff"), TS)
+    d = design_from_params()
+    freqs = np.linspace(30, 400, 371)
+    peak, fpk = {}, {}
+    for name, c in [("open", None), ("pid", pid), ("lqr", lambda z: lqr_controller_tf(z, d))]:
+        a = np.abs(np.diagonal(closed_loop_frf(0.0, freqs, c, None, TS)["H"], axis1=1, axis2=2))
+        peak[name], fpk[name] = a.max(axis=0), freqs[a.argmax(axis=0)]
+    assert np.all(peak["lqr"] < 0.5 * peak["open"])
+    assert peak["pid"][0] < 0.9 * peak["open"][0]
+    assert fpk["pid"][1] < 60.0                      # the softened horizontal mode
+
+
+def test_cli_frf_compare_and_sweep(tmp_path):
+    import json
+    import subprocess
+    import sys
+    r = subprocess.run([sys.executable, "-m", "agb_tools", "control", "frf", "--controllers", "open,lqr",
+                        "--rpm", "0", "--pressure", "4", "--json", "--out", str(tmp_path)],
+                       capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0, r.stderr
+    doc = json.loads(r.stdout)
+    a = {k: np.array(v) for k, v in doc["amplitude_m_per_N"].items()}
+    assert a["lqr"].max() < a["open"].max()
+    assert (tmp_path / "frf_controllers.png").exists()
+    r = subprocess.run([sys.executable, "-m", "agb_tools", "control", "frf", "--controllers", "warp",
+                        "--out", str(tmp_path)], capture_output=True, text=True, timeout=300)
+    assert r.returncode == 2 and "warp" in r.stderr

@@ -21,7 +21,7 @@ import numpy as np
 
 from agb_plant_sim.params import Params, load
 
-__all__ = ["p_controller_tf", "pid_controller_tf", "valve_tf", "closed_loop_frf"]
+__all__ = ["p_controller_tf", "pid_controller_tf", "lqr_controller_tf", "valve_tf", "closed_loop_frf"]
 
 
 def p_controller_tf(z, kp, cutoff_hz: float, ts: float):
@@ -35,6 +35,21 @@ def pid_controller_tf(z, kp, ki, kd, cutoff_hz: float, ts: float):
     wf = 2 * math.pi * cutoff_hz
     kp, ki, kd = (np.asarray(g, float) for g in (kp, ki, kd))
     return kp + ki * ts / (1 - 1 / z) + kd * wf * (1 - 1 / z) / (1 + wf * ts - 1 / z)
+
+
+def lqr_controller_tf(z, design):
+    """2x2 C(z) of the observer-based state feedback with integral action
+    (lqr.StateFeedbackController, no saturation), such that u = C(z) e, e = -y:
+    compensator states [x̂, zi] with x̂+ = (F - GK - LC) x̂ + G Ki zi + L y,
+    zi+ = zi - y, u = -K x̂ + Ki zi."""
+    F, G, C = design.dm.F, design.dm.G, design.dm.Cr
+    n = F.shape[0]
+    Ac = np.block([[F - G @ design.K - design.L @ C, G @ design.Ki],
+                   [np.zeros((2, n)), np.eye(2)]])
+    Bc = np.vstack([design.L, -np.eye(2)])
+    Cc = np.hstack([-design.K, design.Ki])
+    Ky = Cc @ np.linalg.solve(z * np.eye(n + 2) - Ac, Bc)
+    return -Ky
 
 
 def valve_tf(z, slope: float, valve_params: Params | None = None):
@@ -54,7 +69,8 @@ def closed_loop_frf(rpm: float, freqs_hz, controller=None, plant_params: Params 
                     ts: float = 2e-4, valve_slope: float | None = None) -> dict:
     """Disc force -> disc displacement FRF (2x2 per frequency, m/N).
 
-    ``controller(z) -> (2,)`` diagonal gains of u = C(z) e (None: open loop)."""
+    ``controller(z)``: C(z) of u = C(z) e, as (2,) diagonal gains or a 2x2
+    matrix (None: open loop)."""
     from agb_controller.design_model import full_model, zoh
 
     fm = full_model(rpm, plant_params)
@@ -69,7 +85,9 @@ def closed_loop_frf(rpm: float, freqs_hz, controller=None, plant_params: Params 
         if controller is None:
             H[i] = Pf
             continue
-        Cz = np.diag(np.broadcast_to(controller(z), (2,)))
+        Cz = np.asarray(controller(z))
+        if Cz.shape != (2, 2):
+            Cz = np.diag(np.broadcast_to(Cz, (2,)))
         if valve_slope is not None:
             Cz = valve_tf(z, valve_slope) * Cz
         H[i] = np.linalg.solve(np.eye(2) + Pu @ Cz, Pf)

@@ -65,6 +65,9 @@ def register(sub, common):
     f.add_argument("--valve-slope", type=float, default=None,
                    help="include the piezo valves' small-signal dynamics at this stack slope [V/V] "
                         "(0.605 for minor loops, 1.0 on average); default: quasi-static B*")
+    f.add_argument("--controllers", default=None,
+                   help="instead of the Kp sweep, compare controllers of controller.yaml, e.g. "
+                        "open,pid,lqr (J4 Fig. 6: --rpm 0 --pressure 4); both directions are plotted")
     f.add_argument("--fmin", type=float, default=50.0)
     f.add_argument("--fmax", type=float, default=400.0)
     f.add_argument("--no-plot", action="store_true", help="skip the PNG")
@@ -90,6 +93,8 @@ def cmd_frf(args) -> Result:
     ts, cutoff = cp.float("sample_time", positive=True), cp.float("p.cutoff", positive=True)
     pp = load("plant", [f"fe_linear.bearing_overrides=['injection.supply_pressure={args.pressure * 1e5}']"])
     freqs = np.linspace(args.fmin, args.fmax, 351)
+    if args.controllers:
+        return _frf_compare(args, cp, pp, freqs, ts)
     curves, lines = {}, [f"horizontal FRF |Y/Fy| at {args.rpm:.0f} rpm, {args.pressure:g} bar, P control "
                          f"(low-pass {cutoff:g} Hz), valves: "
                          + ("quasi-static B*" if args.valve_slope is None else f"small-signal, slope {args.valve_slope}")]
@@ -358,3 +363,50 @@ def _plot(out, rl, dm, marks):
                  fontsize=9)
     save_figure(fig, path, dpi=120)
     return path
+
+
+def _frf_compare(args, cp, pp, freqs, ts) -> Result:
+    """Open loop vs the controllers of controller.yaml (J4 Fig. 6 style)."""
+    from agb_controller.frf import closed_loop_frf, lqr_controller_tf, p_controller_tf, pid_controller_tf
+
+    names = [c.strip() for c in args.controllers.split(",") if c.strip()]
+    bad = [c for c in names if c not in ("open", "p", "pid", "lqr")]
+    if bad or not names:
+        raise UserError(f"--controllers: unknown {bad or names}; choose from open, p, pid, lqr")
+    laws = {"open": None}
+    if "p" in names:
+        laws["p"] = lambda z: p_controller_tf(z, cp.floats("p.kp", 2), cp.float("p.cutoff"), ts)
+    if "pid" in names:
+        g = cp.section("pid")
+        laws["pid"] = lambda z: pid_controller_tf(z, g.floats("kp", 2), g.floats("ki", 2), g.floats("kd", 2),
+                                                  g.float("derivative_cutoff"), ts)
+    if "lqr" in names:
+        from agb_controller.lqr import design_from_params
+        d = design_from_params(cp)
+        laws["lqr"] = lambda z: lqr_controller_tf(z, d)
+    curves, lines = {}, [f"FRF |X/Fx|, |Y/Fy| at {args.rpm:.0f} rpm, {args.pressure:g} bar"]
+    for name in names:
+        H = closed_loop_frf(args.rpm, freqs, laws[name], pp, ts)["H"]
+        a = np.abs(np.diagonal(H, axis1=1, axis2=2))
+        curves[name] = a
+        i = a.argmax(axis=0)
+        lines.append(f"  {name:>4}: X peak {a[i[0], 0] * 1e6:6.2f} um/N at {freqs[i[0]]:5.0f} Hz, "
+                     f"Y peak {a[i[1], 1] * 1e6:6.2f} um/N at {freqs[i[1]]:5.0f} Hz")
+    figs = []
+    if not args.no_plot:
+        from agb_tools.figures import _pyplot
+        plt = _pyplot()
+        fig, axes = plt.subplots(2, 1, figsize=(7, 6), sharex=True)
+        for name, a in curves.items():
+            for k, ax in enumerate(axes):
+                ax.plot(freqs, a[:, k] * 1e6, label=name)
+        for k, ax in enumerate(axes):
+            ax.set_ylabel(f"{'vertical' if k == 0 else 'horizontal'} [um/N]")
+            ax.grid(alpha=0.3)
+            ax.legend(fontsize=8)
+        axes[1].set_xlabel("frequency [Hz]")
+        axes[0].set_title(f"FRF to a disc force, {args.rpm:.0f} rpm, {args.pressure:g} bar (cf. J4 Fig. 6)",
+                          fontsize=9)
+        figs.append(save_figure(fig, Path(args.out) / "frf_controllers.png"))
+    return Result({"freqs_hz": freqs, "amplitude_m_per_N": {k: v for k, v in curves.items()},
+                   "rpm": args.rpm, "pressure_bar": args.pressure}, "\n".join(lines), figs)
