@@ -17,6 +17,7 @@ mode to its own whirl frequency (``omega = Im lambda``) or may use ``omega = Ome
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from abc import ABC, abstractmethod
 from typing import Callable
 
 import numpy as np
@@ -24,15 +25,16 @@ import numpy as np
 __all__ = ["Bearing", "LinearBearing", "CallableBearing", "TableBearing"]
 
 
-class Bearing:
+class Bearing(ABC):
+    """A bearing acting on the translations of one node (abstract)."""
     node: int
     name: str = "bearing"
     frequency_dependent: bool = False
 
+    @abstractmethod
     def coefficients(self, Omega: float, omega: float | None = None):
         """``(K, D)`` 2x2 arrays at spin ``Omega`` and whirl ``omega`` (rad/s);
         ``omega=None`` means synchronous (``omega = Omega``)."""
-        raise NotImplementedError
 
 
 @dataclass
