@@ -39,6 +39,7 @@ class ControllerNode(Node):
         self.rejected = 0
         self.count = 0
         self.last_step = 0
+        self.last_header = None
         self.last_seen = time.monotonic()
         self.tripped = False
         self.pub_cmd = self.create_publisher(ValveCommand, "valve_command", LOOP_QOS)
@@ -94,7 +95,7 @@ class ControllerNode(Node):
                               watchdog_tripped=self.tripped,
                               measurement_age=time.monotonic() - self.last_seen,
                               rejected_measurements=self.rejected)
-        if hasattr(self, "last_header"):
+        if self.last_header is not None:
             st.header = self.last_header
         self.pub_status.publish(st)
 

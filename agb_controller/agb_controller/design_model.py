@@ -52,8 +52,8 @@ import math
 from dataclasses import dataclass, field
 
 import numpy as np
-from scipy.linalg import expm
 
+from agb_plant_sim.discretize import zoh  # noqa: F401  (re-exported: design_model.zoh)
 from agb_plant_sim.params import Params, load
 
 __all__ = ["DesignModel", "full_model", "reduce_modal", "zoh", "design_model",
@@ -94,19 +94,13 @@ class _Context:
     """Rotor model and bearing table of the simulated plant (built once)."""
 
     def __init__(self, plant_params: Params):
-        from agb_plant_sim.bearing.table import coefficient_table
-        from agb_plant_sim.fe_plant import _strings
-        from agb_plant_sim.rotor.rig import build_rig, gas_bearing_static_load
+        from agb_plant_sim.fe_plant import linearised_rig
 
-        s = plant_params.section("fe_linear")
-        rp = load("rotor", _strings(s, "rotor_overrides"))
-        bp = load("bearing", _strings(s, "bearing_overrides"))
-        self.model = build_rig(rp)
-        self.speeds_rpm = np.linspace(0.0, s.float("max_rpm", positive=True), s.int("speed_points", lo=2))
-        self.table = coefficient_table(bp, speeds_rpm=self.speeds_rpm,
-                                       load=[gas_bearing_static_load(self.model), 0.0],
-                                       whirl_ratio=1.0, progress=False)
-        self.digest = "|".join([rp.digest(), bp.digest(), s.digest(), self.table.key])
+        rig = linearised_rig(plant_params)
+        bp = rig.bearing_params
+        self.model, self.speeds_rpm, self.table = rig.model, rig.speeds_rpm, rig.table
+        self.digest = "|".join([rig.rotor_params.digest(), bp.digest(),
+                                plant_params.section("fe_linear").digest(), self.table.key])
         self.supply_pressure = bp.float("injection.supply_pressure")
         self.bias = bp.float("actuation.bias_voltage")
 
@@ -116,9 +110,6 @@ class _Context:
         s = self.speeds_rpm
         if not (s[0] <= rpm <= s[-1]):
             raise ValueError(f"design speed {rpm} rpm outside the plant's grid {s[0]:g}-{s[-1]:g} rpm")
-        ok = self.table.ok[0, 0, 0]
-        if not np.all(ok):
-            raise ValueError(f"gas bearing has no equilibrium at {s[~ok]} rpm")
         out = []
         for f in ("K", "D", "B"):
             a = self.table.data[f][0, 0, 0].reshape(len(s), 4)
@@ -220,15 +211,6 @@ def reduce_modal(A, B, C, n_modes: int = 4):
     W = np.vstack([w[0] for w in Ws_] + [w[1] for w in Ws_])
     Ar, Br, Cr = W @ A @ T, W @ B, C @ T
     return Ar, Br, Cr, T, W, lam[pairs]
-
-
-def zoh(A, B, ts: float):
-    """Exact zero-order-hold discretisation (F, G)."""
-    n, m = A.shape[0], B.shape[1]
-    big = np.zeros((n + m, n + m))
-    big[:n, :n], big[:n, n:] = A, B
-    phi = expm(big * ts)
-    return phi[:n, :n], phi[:n, n:]
 
 
 def design_model(rpm: float = 8000.0, ts: float = 2e-4, n_modes: int = 4,

@@ -60,9 +60,10 @@ import time
 from dataclasses import dataclass, field
 
 import numpy as np
-from scipy.linalg import expm
 from scipy.optimize import least_squares
 from scipy.signal import lfilter
+
+from agb_plant_sim.discretize import zoh as _zoh
 
 __all__ = ["ImpactRecord", "GreyBoxResult", "zoh", "simulate", "state_matrix", "modes",
            "nrmse_fit", "initial_guess", "identify", "IdentificationError"]
@@ -110,11 +111,7 @@ def state_matrix(M, C, K):
 
 def zoh(M, C, K, dt):
     """Exact zero-order-hold discretisation (Ad, Bd) at sample time ``dt``."""
-    A, B = state_matrix(M, C, K)
-    big = np.zeros((6, 6))
-    big[:4, :4], big[:4, 4:] = A, B
-    phi = expm(big * dt)
-    return phi[:4, :4], phi[:4, 4:]
+    return _zoh(*state_matrix(M, C, K), dt)
 
 
 def simulate(M, C, K, force, dt, z0=None) -> np.ndarray:

@@ -19,38 +19,58 @@ displacements.
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 import numpy as np
-from scipy.linalg import expm
 
+from agb_plant_sim.discretize import zoh
 from agb_plant_sim.params import Params, load
 
-__all__ = ["FELinearPlant"]
+__all__ = ["FELinearPlant", "LinearisedRig", "linearised_rig"]
+
+
+@dataclass
+class LinearisedRig:
+    """The rotor model and the MRE bearing tabulated over the speed grid, as
+    ``plant.yaml``'s ``fe_linear`` section defines them (one place, shared by
+    the plant and the controller design model)."""
+    model: object              # rotor.assembly.RotorModel
+    rotor_params: Params
+    bearing_params: Params
+    speeds_rpm: np.ndarray
+    weight_share: float        # [N] vertical load on the gas film
+    table: object              # bearing.table.CoefficientTable (one pressure, bias, layout)
+
+
+def linearised_rig(p: Params, progress=False) -> LinearisedRig:
+    from agb_plant_sim.bearing.table import coefficient_table
+    from agb_plant_sim.rotor.rig import build_rig, gas_bearing_static_load
+
+    s = p.section("fe_linear")
+    rp = load("rotor", s.strings("rotor_overrides"))
+    bp = load("bearing", s.strings("bearing_overrides"))
+    model = build_rig(rp)
+    speeds = np.linspace(0.0, s.float("max_rpm", positive=True), s.int("speed_points", lo=2))
+    w = gas_bearing_static_load(model)
+    table = coefficient_table(bp, speeds_rpm=speeds, load=[w, 0.0], whirl_ratio=1.0, progress=progress)
+    ok = table.ok[0, 0, 0]
+    if not np.all(ok):
+        raise ValueError(f"gas bearing has no equilibrium at {speeds[~ok]} rpm for these parameters")
+    return LinearisedRig(model, rp, bp, speeds, w, table)
 
 
 class FELinearPlant:
     """Speed-scheduled linear FE rotor–bearing model with valves, stepped at ``dt``."""
 
     def __init__(self, p: Params, dt: float, progress=False):
-        from agb_plant_sim.bearing.table import coefficient_table
         from agb_plant_sim.piezo_valve import FourValves
-        from agb_plant_sim.rotor.rig import build_rig, gas_bearing_static_load, state_space
+        from agb_plant_sim.rotor.rig import state_space
 
-        s = p.section("fe_linear")
-        self.model = build_rig(load("rotor", _strings(s, "rotor_overrides")))
-        bparams = load("bearing", _strings(s, "bearing_overrides"))
-        self.bias = bparams.float("actuation.bias_voltage")
-        self.clearance = bparams.float("bearing.clearance", positive=True)
-        top = s.float("max_rpm", positive=True)
-        self.speeds_rpm = np.linspace(0.0, top, s.int("speed_points", lo=2))
-        self.weight_share = gas_bearing_static_load(self.model)
-        self.table = coefficient_table(bparams, speeds_rpm=self.speeds_rpm,
-                                       load=[self.weight_share, 0.0], whirl_ratio=1.0,
-                                       progress=progress)
-        ok = self.table.ok[0, 0, 0]
-        if not np.all(ok):
-            bad = self.speeds_rpm[~ok]
-            raise ValueError(f"gas bearing has no equilibrium at {bad} rpm for these parameters")
+        rig = linearised_rig(p, progress)
+        self.model, self.table, self.speeds_rpm = rig.model, rig.table, rig.speeds_rpm
+        self.weight_share = rig.weight_share
+        self.bias = rig.bearing_params.float("actuation.bias_voltage")
+        self.clearance = rig.bearing_params.float("bearing.clearance", positive=True)
         self.K = self.table.K[0, 0, 0]                 # (ns, 2, 2)
         self.D = self.table.D[0, 0, 0]
         self.B_inj = self.table.B_injector[0, 0, 0]    # (ns, 2, 4) N/V per injector
@@ -65,21 +85,21 @@ class FELinearPlant:
         self.n = 2 * n
         self.Ad = np.empty((len(self.speeds_rpm), 2 * n, 2 * n))
         self.Ed = np.empty((len(self.speeds_rpm), 2 * n, 4))
-        big = np.zeros((2 * n + 4, 2 * n + 4))
         for i, rpm in enumerate(self.speeds_rpm):
             A, _, _ = state_space(m, rpm * math.pi / 30, self.K[i], self.D[i])
-            big[:2 * n, :2 * n], big[:2 * n, 2 * n:] = A, E
-            phi = expm(big * dt)
-            self.Ad[i], self.Ed[i] = phi[:2 * n, :2 * n], phi[:2 * n, 2 * n:]
+            self.Ad[i], self.Ed[i] = zoh(A, E, dt)
         self.i_disc = [4 * d, 4 * d + 1]
         self.i_journal = [4 * g, 4 * g + 1]
-        self.valves = FourValves.from_params(load("valve", _strings(s, "valve_overrides"))) \
+        self.i_journal_vel = [n + 4 * g, n + 4 * g + 1]
+        s = p.section("fe_linear")
+        self.valves = FourValves.from_params(load("valve", s.strings("valve_overrides"))) \
             if s.bool("valves") else None
         self.dt = dt
         self.z = np.zeros(2 * n)
         self.u_eff = np.full(4, self.bias)
         self.f_act = np.zeros(2)
         self.omega = 0.0
+        self._i, self._w = 0, 0.0                     # speed bracket of self.omega
 
     # -- scheduling ----------------------------------------------------------
     def _bracket(self, omega: float) -> tuple[int, float]:
@@ -88,28 +108,36 @@ class FELinearPlant:
         w = (rpm - self.speeds_rpm[i]) / (self.speeds_rpm[i + 1] - self.speeds_rpm[i])
         return i, w
 
+    def _blend(self, table: np.ndarray) -> np.ndarray:
+        """``table`` (per grid speed) at the current speed."""
+        i, w = self._i, self._w
+        return table[i] if w == 0.0 else (1 - w) * table[i] + w * table[i + 1]
+
+    def _set_speed(self, omega: float) -> None:
+        if omega != self.omega:
+            self.omega = omega
+            self._i, self._w = self._bracket(omega)
+
     def actuator_force(self, u, omega: float) -> np.ndarray:
         """Film force on the journal [N] from the differential command u = (ux, uy) [V]."""
+        self._set_speed(omega)
         if self.valves is not None:
             st = self.valves.step(float(u[0]), float(u[1]))
             self.u_eff = st.u_eff
         else:
             ux, uy = np.clip(u, -self.bias, 10.0 - self.bias)
             self.u_eff = self.bias + np.array([ux, -ux, uy, -uy])
-        i, w = self._bracket(omega)
-        B = (1 - w) * self.B_inj[i] + w * self.B_inj[i + 1]
-        return B @ (self.u_eff - self.bias)
+        return self._blend(self.B_inj) @ (self.u_eff - self.bias)
 
     def step(self, u, f_disc, omega: float) -> None:
-        self.f_act = self.actuator_force(u, omega)
+        self.f_act = self.actuator_force(u, omega)     # also sets the speed bracket
         f = np.concatenate([self.f_act, np.asarray(f_disc, float)])
-        i, w = self._bracket(omega)
+        i, w = self._i, self._w
         z0 = self.z
         if w == 0.0:
             self.z = self.Ad[i] @ z0 + self.Ed[i] @ f
         else:
             self.z = (1 - w) * (self.Ad[i] @ z0 + self.Ed[i] @ f) + w * (self.Ad[i + 1] @ z0 + self.Ed[i + 1] @ f)
-        self.omega = omega
 
     # -- outputs ---------------------------------------------------------------
     def disc(self) -> np.ndarray:
@@ -117,25 +145,9 @@ class FELinearPlant:
 
     def journal(self) -> np.ndarray:
         """Journal displacement from the bearing centre [m]: equilibrium + deviation."""
-        i, w = self._bracket(self.omega)
-        eq = (1 - w) * self.eq[i] + w * self.eq[i + 1]
-        return eq + self.z[self.i_journal]
+        return self._blend(self.eq) + self.z[self.i_journal]
 
     def film_force(self) -> np.ndarray:
         """Dynamic film force on the journal [N] (deviation from the weight share)."""
-        i, w = self._bracket(self.omega)
-        K = (1 - w) * self.K[i] + w * self.K[i + 1]
-        D = (1 - w) * self.D[i] + w * self.D[i + 1]
-        n2 = self.n // 2
-        q, qd = self.z[self.i_journal], self.z[[n2 + j for j in self.i_journal]]
-        return -(K @ q + D @ qd) + self.f_act
-
-
-def _strings(s: Params, key: str) -> list[str]:
-    raw = s.get_any(key, [])
-    if raw is None:
-        return []
-    if not isinstance(raw, list) or not all(isinstance(x, str) for x in raw):
-        from agb_plant_sim.params import ParamError
-        raise ParamError(s.source, s.prefix + key, f"expected a list of KEY=VALUE strings, got {raw!r}")
-    return raw
+        q, qd = self.z[self.i_journal], self.z[self.i_journal_vel]
+        return -(self._blend(self.K) @ q + self._blend(self.D) @ qd) + self.f_act

@@ -186,6 +186,16 @@ class Params(Mapping):
             raise ParamError(self.source, self._full(key), f"expected {n} values, got {len(out)}")
         return out
 
+    def strings(self, key: str, default: Any = ...) -> list[str]:
+        """A list of strings, e.g. ``KEY=VALUE`` overrides of another file; a
+        missing key or null gives ``default`` (``[]`` if not given)."""
+        raw = self.get_any(key, [] if default is ... else default)
+        if raw is None:
+            return []
+        if not isinstance(raw, list) or not all(isinstance(x, str) for x in raw):
+            raise ParamError(self.source, self._full(key), f"expected a list of strings, got {raw!r}")
+        return list(raw)
+
     def to_dict(self) -> dict:
         return copy.deepcopy(self._data)
 

@@ -277,12 +277,11 @@ class PiezoStacks:
                              prm.reference_feedforward)
         self.sensor_gain = prm.sensor_full_scale / prm.travel          # V/m
         if prm.dynamics == "second_order":
-            from scipy.linalg import expm
+            from agb_plant_sim.discretize import zoh
             wn = 2 * math.pi * prm.resonance_hz
             z = prm.damping_ratio
-            A = np.array([[0.0, 1.0, 0.0], [-wn * wn, -2 * z * wn, wn * wn], [0, 0, 0]])
-            Ad = expm(A * prm.sample_time)
-            self._Ad, self._Bd = Ad[:2, :2], Ad[:2, 2]
+            Ad, Bd = zoh([[0.0, 1.0], [-wn * wn, -2 * z * wn]], [0.0, wn * wn], prm.sample_time)
+            self._Ad, self._Bd = Ad, Bd[:, 0]
         self.reset()
 
     def reset(self, v0: float | None = None) -> None:

@@ -19,9 +19,9 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from scipy.linalg import expm
 
-from agb_plant_sim.params import Params, load
+from agb_plant_sim.discretize import zoh
+from agb_plant_sim.params import ParamError, Params, load
 
 __all__ = ["DiscretePlant", "TwoDofPlant", "PlantSimulation", "equivalent_2dof", "build_plant"]
 
@@ -31,13 +31,11 @@ class DiscretePlant:
 
     def __init__(self, A, B, E, C, dt: float):
         A, B, E, C = (np.atleast_2d(np.asarray(m, float)) for m in (A, B, E, C))
-        n, nu, nf = A.shape[0], B.shape[1], E.shape[1]
-        big = np.zeros((n + nu + nf, n + nu + nf))
-        big[:n, :n], big[:n, n:n + nu], big[:n, n + nu:] = A, B, E
-        phi = expm(big * dt)
-        self.Ad, self.Bd, self.Ed = phi[:n, :n], phi[:n, n:n + nu], phi[:n, n + nu:]
+        nu = B.shape[1]
+        self.Ad, BEd = zoh(A, np.hstack([B, E]), dt)
+        self.Bd, self.Ed = BEd[:, :nu], BEd[:, nu:]
         self.A, self.B, self.E, self.C, self.dt = A, B, E, C, dt
-        self.z = np.zeros(n)
+        self.z = np.zeros(A.shape[0])
 
     def output(self) -> np.ndarray:
         return self.C @ self.z
@@ -63,7 +61,6 @@ def equivalent_2dof(p: Params):
 
 
 def _matrix(s: Params, key: str) -> np.ndarray:
-    from agb_plant_sim.params import ParamError
     raw = s.get_any(key)
     try:
         mat = np.array(raw, dtype=float)
@@ -121,10 +118,10 @@ class PlantSimulation:
         self.me = p.float("unbalance.me", nonnegative=True)
         self.unb_phase = p.float("unbalance.phase")
         self.limit = p.float("limits.displacement", positive=True)
-        self.clearance = getattr(self.plant, "clearance", None) or 1.0
-        # touchdown of the journal: its distance from the bearing centre reaches
-        # limits.journal_fraction of the clearance
-        self.journal_limit = p.float("limits.journal_fraction", positive=True) * self.clearance
+        # touchdown of the journal (models with a bearing): its distance from the
+        # bearing centre reaches limits.journal_fraction of the clearance
+        self.clearance = getattr(self.plant, "clearance", None)
+        self.journal_fraction = p.float("limits.journal_fraction", positive=True)
         self.max_omega = p.float("speed.max_omega", positive=True)
         self.max_acc = p.float("speed.max_acceleration", positive=True)
         self.noise = p.float("noise.displacement_rms", nonnegative=True)
@@ -164,7 +161,7 @@ class PlantSimulation:
         self.y = y
         j = self.plant.journal()
         if math.hypot(y[0], y[1]) > self.limit or (
-                j is not None and math.hypot(j[0], j[1]) >= self.journal_limit):
+                j is not None and math.hypot(j[0], j[1]) >= self.journal_fraction * self.clearance):
             self.touchdown = True
         return self.measurement()
 

@@ -222,9 +222,8 @@ def cmd_design(args) -> Result:
 
 
 def _ctx_value(plant, what):
-    from agb_plant_sim.fe_plant import _strings
     from agb_plant_sim.params import load
-    b = load("bearing", _strings(plant.section("fe_linear"), "bearing_overrides"))
+    b = load("bearing", plant.section("fe_linear").strings("bearing_overrides"))
     return b.float("injection.supply_pressure") if what == "p" else b.float("actuation.bias_voltage")
 
 
