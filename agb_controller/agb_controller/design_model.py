@@ -57,7 +57,7 @@ from agb_plant_sim.discretize import zoh  # noqa: F401  (re-exported: design_mod
 from agb_plant_sim.params import Params, load
 
 __all__ = ["DesignModel", "full_model", "reduce_modal", "zoh", "design_model",
-           "reduction_check", "modal_frequencies", "FullModel"]
+           "reduction_check", "modal_frequencies", "FullModel", "operating_point"]
 
 
 @dataclass
@@ -126,6 +126,12 @@ def _context(plant_params: Params | None) -> _Context:
     if key not in _CONTEXTS:
         _CONTEXTS[key] = _Context(p)
     return _CONTEXTS[key]
+
+
+def operating_point(plant_params: Params | None = None) -> dict:
+    """Supply pressure [Pa] and bias voltage [V] of the simulated plant's bearing."""
+    ctx = _context(plant_params)
+    return {"supply_pressure_pa": ctx.supply_pressure, "bias_voltage": ctx.bias}
 
 
 def full_model(rpm: float, plant_params: Params | None = None) -> FullModel:

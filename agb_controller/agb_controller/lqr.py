@@ -44,7 +44,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from agb_controller.design_model import DesignModel, design_model, modal_frequencies
+from agb_controller.design_model import DesignModel, design_model
 from agb_plant_sim.params import Params, load
 
 __all__ = ["LQRDesign", "design_lqr", "design_from_params", "StateFeedbackController",
@@ -255,9 +255,3 @@ class StateFeedbackController:
             self.zi = self.zi + e
         self.u = u
         return u
-
-    # -- diagnostics -----------------------------------------------------
-    def modal_summary(self) -> dict:
-        lam = discrete_to_continuous(self.d.reg_poles, self.ts)
-        wn, z = modal_frequencies(lam)
-        return {"wn": wn, "zeta": z}

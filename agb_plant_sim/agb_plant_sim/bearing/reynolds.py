@@ -142,7 +142,7 @@ class FilmSolver:
         self._indices = (ukey % self.n).astype(np.int32)
         self._indptr = np.searchsorted(ucol, np.arange(self.n + 1)).astype(np.int32)
 
-    def _matrix(self, vals, dtype=float):
+    def _matrix(self, vals):
         data = np.bincount(self._pos, weights=vals.real, minlength=self._nnz)
         if np.iscomplexobj(vals):
             data = data + 1j * np.bincount(self._pos, weights=vals.imag, minlength=self._nnz)

@@ -172,7 +172,7 @@ def _modes(lam_c):
 
 
 def cmd_design(args) -> Result:
-    from agb_controller.design_model import reduction_check
+    from agb_controller.design_model import operating_point, reduction_check
     from agb_controller.lqr import discrete_to_continuous, full_model_stability
     from agb_controller.root_locus import pid_discrete_matrix
 
@@ -194,8 +194,7 @@ def cmd_design(args) -> Result:
     t_stab = time.perf_counter() - t1
     fm = dm.full
     data = {
-        "operating_point": {"rpm": dm.rpm, "supply_pressure_pa": _ctx_value(plant, "p"),
-                            "bias_voltage": _ctx_value(plant, "u0"), "sample_time": ts,
+        "operating_point": {"rpm": dm.rpm, **operating_point(plant), "sample_time": ts,
                             "film_K": fm.K, "film_D": fm.D, "b_star": fm.Bstar},
         "reduction": {"n_states": dm.F.shape[0], "method": "modal truncation, real companion blocks "
                       "[eta1..eta4, deta1..deta4]",
@@ -219,12 +218,6 @@ def cmd_design(args) -> Result:
     }
     text = _design_text(data)
     return Result(data, text)
-
-
-def _ctx_value(plant, what):
-    from agb_plant_sim.params import load
-    b = load("bearing", plant.section("fe_linear").strings("bearing_overrides"))
-    return b.float("injection.supply_pressure") if what == "p" else b.float("actuation.bias_voltage")
 
 
 def _fmt_mat(m, fmt="{:11.4g}"):
