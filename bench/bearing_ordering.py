@@ -90,7 +90,7 @@ def main():
                 r = res[o]
                 rows.append(r)
                 if "timeout" in r:
-                    print(f"{grid:>7} {lam:7g} {o:>14} {'> %gs' % r['timeout']:>9}")
+                    print(f"{grid:>7} {lam:7g} {o:>14} {f"> {r['timeout']:g}s":>9}")
                     continue
                 if "error" in r:
                     print(f"{grid:>7} {lam:7g} {o:>14} error: {r['error']}")

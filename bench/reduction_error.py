@@ -31,9 +31,8 @@ from agb_plant_sim.params import load  # noqa: E402
 
 
 def figure(p, out: Path) -> Path:
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    from agb_tools.plotting import pyplot
+    plt = pyplot()
 
     from agb_plant_sim.plant import build_plant
     from agb_tools.figures import save_figure

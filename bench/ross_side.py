@@ -24,7 +24,7 @@ import time  # noqa: E402
 import numpy as np  # noqa: E402
 
 with contextlib.redirect_stdout(io.StringIO()), contextlib.redirect_stderr(io.StringIO()):
-    import ross as rs  # noqa: E402  (its ccp import prints REFPROP notices)
+    import ross as rs
 
 
 def build(spec):

@@ -60,3 +60,14 @@ def executor(ros_context):
             ex.remove_node(node)
             node.destroy_node()
         ex.shutdown()
+
+
+def pytest_collection_modifyitems(config, items):
+    """Every test that gets an rclpy context (the ``ros_context`` / ``executor``
+    fixtures, directly or through another fixture) carries the ``ros`` marker,
+    so ``-m "not ros"`` deselects every test that spins nodes; files whose tests
+    all spin nodes say so with ``pytestmark = pytest.mark.ros`` as well."""
+    ros = pytest.mark.ros
+    for item in items:
+        if "ros_context" in getattr(item, "fixturenames", ()) and item.get_closest_marker("ros") is None:
+            item.add_marker(ros)

@@ -72,6 +72,7 @@ def _bag(path, a):
                 ts, D, header=h, step=k, x=a["x"][k], y=a["y"][k]), D)))
 
 
+@pytest.mark.slow
 def test_bag_analysis_equals_the_in_memory_one_and_memory_does_not_grow(tmp_path):
     """The streamed analysis of a bag equals the whole-record analysis of the
     same bag; its peak memory (tracemalloc) is the same for a 4x longer bag."""
@@ -128,6 +129,7 @@ def test_agb_analyze_command(tmp_path, capsys):
 
 
 @pytest.mark.ros
+@pytest.mark.slow
 def test_runup_bag_analysed_offline_gives_the_runs_numbers(tmp_path, capsys):
     """Issue 17's first Must show: `agb analyze --bag` on the bag `agb runup`
     made gives the run's envelope numbers; the largest radius over the bag

@@ -97,6 +97,7 @@ def test_timed_playback_keeps_the_recorded_spacing(runup_bag, executor, ros_cont
 
 
 @pytest.mark.slow
+@pytest.mark.slow
 def test_hammer_test_identified_offline_and_replayed_equals_online(tmp_path, ros_context):
     """The original run: the FE plant (free-running, valves off for speed) at
     3,000 rpm, hit through trigger_impact, with identifier_node and the

@@ -172,6 +172,7 @@ def test_j4_fig6_lqr_and_retuned_pid_damp_the_impulse_response():
     assert np.abs(lam).max() > 1.01                 # a real pole at +286 1/s: |z| = 1.059
 
 
+@pytest.mark.slow
 def test_cli_frf_compare_and_sweep(tmp_path):
     import json
     import subprocess

@@ -7,6 +7,8 @@ from pathlib import Path
 import pytest
 from rclpy.node import Node
 
+pytestmark = pytest.mark.ros
+
 MSG_DIR = Path(__file__).resolve().parents[1] / "agb_msgs" / "msg"
 MSGS = sorted(p.stem for p in MSG_DIR.glob("*.msg"))
 

@@ -7,7 +7,6 @@ import math
 
 import numpy as np
 import pytest
-from rclpy.node import Node
 from rclpy.parameter import Parameter
 
 from agb_msgs.msg import ControllerStatus, DiscDisplacement, ValveCommand

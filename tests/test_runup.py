@@ -28,6 +28,7 @@ def runups(tmp_path_factory):
     return res
 
 
+@pytest.mark.slow
 def test_bag_is_complete_and_consistent(runups):
     r = runups["pid"]
     bag = read_bag(r.bag)
@@ -106,6 +107,7 @@ def test_incomplete_bag_is_refused_clearly(tmp_path):
         read_bag(tmp_path / "x")
 
 
+@pytest.mark.slow
 def test_agb_runup_cli_json(tmp_path):
     # lqr: a loop that stays linear on the calibrated rig (J4's PID saturates there, see above)
     r = subprocess.run([sys.executable, "-m", "agb_tools.cli", "runup", "--modes", "lqr", "--from", "6000",

@@ -39,6 +39,7 @@ def runs(tmp_path_factory):
     return res
 
 
+@pytest.mark.slow
 def test_valve_node_run_equals_in_process_valves(runs):
     a, b = read_bag(runs["node"].bag), read_bag(runs["internal"].bag)
     for topic, names in ((f"{NS}/displacement", ("step", "x", "y")), (f"{NS}/speed", ("step", "omega", "angle")),

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 rclpy = pytest.importorskip("rclpy")
-from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy  # noqa: E402
+pytestmark = pytest.mark.ros
 
 from agb_msgs.msg import ValveCommand, ValveState  # noqa: E402
 from agb_plant_sim.valve_node import ValveNode  # noqa: E402

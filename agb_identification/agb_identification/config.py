@@ -43,7 +43,7 @@ class SampleLimits:
     speed: float
 
     @classmethod
-    def from_params(cls, p: Params | None = None) -> "SampleLimits":
+    def from_params(cls, p: Params | None = None) -> SampleLimits:
         r = (p if p is not None else load("identification")).section("record")
         return cls(r.float("max_displacement", positive=True), r.float("max_force", positive=True),
                    r.float("max_speed", positive=True))
@@ -93,7 +93,7 @@ class IdentificationConfig:
 
     @classmethod
     def from_params(cls, p: Params | None = None, *, dt: float | None = None,
-                    gap: float | None = None) -> "IdentificationConfig":
+                    gap: float | None = None) -> IdentificationConfig:
         """From identification.yaml; ``dt`` / ``gap`` are the defaults for
         ``record.sample_time`` / ``record.gap`` when those are null (the plant's
         step and the bearing clearance)."""

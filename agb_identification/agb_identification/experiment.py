@@ -17,6 +17,8 @@ from __future__ import annotations
 
 import math
 
+from typing import Any
+
 import numpy as np
 
 __all__ = ["half_sine", "impact_test", "plant_modes"]
@@ -27,7 +29,7 @@ __all__ = ["half_sine", "impact_test", "plant_modes"]
 MAX_SEGMENT = 600.0
 
 
-def _check(name: str, v, lo: float, hi: float, unit: str) -> float:
+def _check(name: str, v: Any, lo: float, hi: float, unit: str) -> float:
     if isinstance(v, bool) or not isinstance(v, (int, float, np.floating, np.integer)) or not lo <= v <= hi:
         raise ValueError(f"{name} must be a number in [{lo:g}, {hi:g}] {unit}, got {v!r}")
     return float(v)
@@ -44,9 +46,9 @@ def half_sine(peak: float, duration: float, dt: float) -> np.ndarray:
     return peak * np.sin(math.pi * (np.arange(n) + 0.5) / n)
 
 
-def impact_test(sim, rpm: float, *, peak: float = 20.0, duration: float = 1.0e-3,
+def impact_test(sim: Any, rpm: float, *, peak: float = 20.0, duration: float = 1.0e-3,
                 settle: float = 0.3, reference: float = 0.2, window: float = 0.2,
-                rest: float = 0.05) -> dict:
+                rest: float = 0.05) -> dict[str, Any]:
     """Stream of a vertical then a horizontal impact at constant ``rpm``.
 
     ``peak`` [N] and ``duration`` [s] of the half-sine; ``settle`` [s] before
@@ -85,7 +87,7 @@ def impact_test(sim, rpm: float, *, peak: float = 20.0, duration: float = 1.0e-3
             "peak": peak, "duration": duration, "touchdown": sim.touchdown}
 
 
-def plant_modes(sim, rpm: float, n_modes: int = 4):
+def plant_modes(sim: Any, rpm: float, n_modes: int = 4) -> Any:
     """Modes of the FE plant at ``rpm`` (must be a grid speed of the plant) with the
     plant's bearing coefficients there (``rotor.modal`` with ``with_gas_bearing``)."""
     from agb_plant_sim.rotor.modal import modal

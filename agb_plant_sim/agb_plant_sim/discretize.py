@@ -2,12 +2,13 @@
 from __future__ import annotations
 
 import numpy as np
+from numpy.typing import ArrayLike
 from scipy.linalg import expm
 
 __all__ = ["zoh", "polynomial_hold"]
 
 
-def zoh(A, B, dt: float) -> tuple[np.ndarray, np.ndarray]:
+def zoh(A: ArrayLike, B: ArrayLike, dt: float) -> tuple[np.ndarray, np.ndarray]:
     """(Ad, Bd) of ż = A z + B u with u held over each sample of ``dt``:
     the blocks of expm([[A, B], [0, 0]] dt)."""
     A = np.atleast_2d(np.asarray(A, float))
@@ -20,7 +21,7 @@ def zoh(A, B, dt: float) -> tuple[np.ndarray, np.ndarray]:
 
 
 
-def polynomial_hold(A, B, dt: float, order: int = 2) -> tuple[np.ndarray, list[np.ndarray]]:
+def polynomial_hold(A: ArrayLike, B: ArrayLike, dt: float, order: int = 2) -> tuple[np.ndarray, list[np.ndarray]]:
     """(Ad, [B0, ..., B_order]) of ż = A z + B u with u a polynomial over each
     sample, u(s) = sum_k c_k (s/dt)^k:  z1 = Ad z0 + sum_k B_k c_k, where
     B_k = int_0^dt e^{A (dt - s)} B (s/dt)^k ds (B0 is the zero-order hold,
@@ -38,7 +39,8 @@ def polynomial_hold(A, B, dt: float, order: int = 2) -> tuple[np.ndarray, list[n
     for k in range(order):               # y_k' = y_{k+1}: y_0(sigma) = sum_k y_k(0) sigma^k / k!
         big[n + k * m:n + (k + 1) * m, n + (k + 1) * m:n + (k + 2) * m] = np.eye(m)
     phi = expm(big)
-    out, fact = [], 1.0
+    out: list[np.ndarray] = []
+    fact = 1.0
     for k in range(order + 1):
         fact *= max(k, 1)
         out.append(phi[:n, n + k * m:n + (k + 1) * m] * fact)

@@ -16,7 +16,8 @@ import math
 import re
 from importlib import resources
 from pathlib import Path
-from typing import Any, Iterable, Mapping
+from typing import Any
+from collections.abc import Iterable, Mapping
 
 import yaml
 
@@ -129,7 +130,7 @@ class Params(Mapping):
             return Params(node, self.source, self._full(key) + ".")
         return node
 
-    def section(self, key: str) -> "Params":
+    def section(self, key: str) -> Params:
         node = self.get_any(key)
         if not isinstance(node, Params):
             raise ParamError(self.source, self._full(key), "expected a section (mapping)")
@@ -209,7 +210,7 @@ class Params(Mapping):
         blob = json.dumps(self._data, sort_keys=True, default=repr).encode()
         return hashlib.sha256(blob).hexdigest()[:16]
 
-    def with_overrides(self, overrides: Iterable[str] | Mapping[str, Any]) -> "Params":
+    def with_overrides(self, overrides: Iterable[str] | Mapping[str, Any]) -> Params:
         data = copy.deepcopy(self._data)
         items = overrides.items() if isinstance(overrides, Mapping) else map(parse_override, overrides)
         for key, value in items:

@@ -120,7 +120,7 @@ class ValveParams:
     settle_steps: int = 250          # steps run at the bias on reset
 
     @classmethod
-    def from_params(cls, p) -> "ValveParams":
+    def from_params(cls, p) -> ValveParams:
         """Build from an :class:`agb_plant_sim.params.Params` of ``valve.yaml``."""
         travel = p.float("piezo.travel", positive=True)
         u_max = p.float("piezo.u_max", positive=True)
@@ -396,7 +396,7 @@ class FourValves(_ValveBank):
         self.stacks = PiezoStacks(self.prm, 4)
 
     @classmethod
-    def from_params(cls, p, steps_per_command: int | None = None) -> "FourValves":
+    def from_params(cls, p, steps_per_command: int | None = None) -> FourValves:
         spc = p.int("node.steps_per_command", lo=1, hi=1000) if steps_per_command is None \
             else steps_per_command
         return cls(ValveParams.from_params(p), spc)

@@ -45,7 +45,8 @@ import importlib
 import math
 import sys
 from dataclasses import dataclass
-from typing import Any, Callable, Iterable
+from typing import Any
+from collections.abc import Callable, Iterable
 
 import rclpy
 from builtin_interfaces.msg import Time

@@ -30,7 +30,7 @@ import shutil
 import struct
 import threading
 from pathlib import Path
-from typing import Iterable, Iterator
+from collections.abc import Iterable, Iterator
 
 import numpy as np
 import yaml
@@ -354,7 +354,7 @@ def recover(path: str | Path) -> dict:
     st = sc.state
     ts = get_typestore(Stores.EMPTY)
     topics, cut = [], before - sc.keep
-    for cid, (sid, topic, enc, md) in st.channels.items():
+    for cid, (sid, topic, _enc, md) in st.channels.items():
         name, _, msgdef = st.schemas[sid]
         h = md.get("topic_type_hash", "")
         if not h:

@@ -21,7 +21,7 @@ Remapping: ``remap`` maps a recorded topic, or a namespace prefix such as
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Iterator
+from collections.abc import Iterator
 
 from agb_tools.bag import BagError, BagReader
 

@@ -22,11 +22,17 @@ import pkgutil
 import sys
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from agb_plant_sim.params import ParamError
+
+#: the ``sub`` argument of each command module's ``register(sub, common)``
+if TYPE_CHECKING:
+    SubParsers = argparse._SubParsersAction[argparse.ArgumentParser]
+else:
+    SubParsers = argparse._SubParsersAction
 
 __all__ = ["Result", "UserError", "main", "build_parser"]
 
@@ -82,7 +88,7 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
-def _select_calibration(args) -> None:
+def _select_calibration(args: argparse.Namespace) -> None:
     """``--set calibration=NAME`` selects the calibration set of every parameter
     file (config/calibration.yaml) for this command; it is not a file key."""
     import os

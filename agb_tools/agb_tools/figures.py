@@ -4,13 +4,7 @@ from __future__ import annotations
 from pathlib import Path
 
 
-
-def _pyplot():
-    """pyplot with the Agg backend, imported on first use (keeps `agb` start-up fast)."""
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-    return plt
+from agb_tools.plotting import pyplot as _pyplot  # the backend is chosen there (Agg)
 
 __all__ = ["runup_envelope_figure", "waterfall_figure", "save_figure", "sync_1x_figure", "orbits_figure"]
 
@@ -65,7 +59,7 @@ def waterfall_figure(wf: dict, path: str | Path, title: str = "") -> str:
     ax.plot(2 * r / 60, r, "k:", lw=0.8, label="2X")
     ax.set_xlim(0, wf["freq_hz"].max())
     ax.set_xlabel("frequency [Hz]")
-    ax.set_ylabel("rotor speed [rpm]  (lines: amplitude, %.2g rpm per um)" % scale)
+    ax.set_ylabel(f"rotor speed [rpm]  (lines: amplitude, {scale:.2g} rpm per um)")
     ax.set_title(title or "Waterfall of the vertical disc displacement")
     ax.legend(loc="lower right")
     ax.grid(alpha=0.3)

@@ -9,7 +9,11 @@ the force imbalance.
 """
 from __future__ import annotations
 
+from collections.abc import Callable
+from typing import Any
+
 import numpy as np
+from numpy.typing import ArrayLike
 
 __all__ = ["solve_equilibrium", "EquilibriumError"]
 
@@ -18,7 +22,9 @@ class EquilibriumError(RuntimeError):
     """No equilibrium found (load exceeds capacity, or no stiffness)."""
 
 
-def solve_equilibrium(eval_fk, load, h0, e0=(0.0, 0.0), tol=1e-7, maxit=40, emax=0.95):
+def solve_equilibrium(eval_fk: Callable[[np.ndarray], tuple[np.ndarray, np.ndarray, Any]], load: ArrayLike,
+                      h0: float, e0: ArrayLike = (0.0, 0.0), tol: float = 1e-7, maxit: int = 40,
+                      emax: float = 0.95) -> tuple[np.ndarray, Any, int]:
     """``eval_fk(e) -> (F (2,), K (2x2), state)``; returns (e, state, iterations).
 
     ``tol``: force imbalance tolerance relative to max(|load|, 1 N)."""

@@ -87,7 +87,7 @@ class Grid:
     def build(cls, n_theta: int, n_z: int, length_over_radius: float,
               orifice_angles=(), orifice_radius_over_r: float = 0.05,
               cluster_amp: float = 3.0, cluster_width: float = 2.0,
-              half: bool = True) -> "Grid":
+              half: bool = True) -> Grid:
         """``n_z`` counts cells over the modelled axial extent (the half length
         when ``half``). ``cluster_width`` is in orifice radii."""
         w = cluster_width * orifice_radius_over_r

@@ -218,10 +218,10 @@ class GasBearing:
         self._last = None
 
     @classmethod
-    def from_params(cls, params: Params) -> "GasBearing":
+    def from_params(cls, params: Params) -> GasBearing:
         return cls(params)
 
-    def with_overrides(self, overrides) -> "GasBearing":
+    def with_overrides(self, overrides) -> GasBearing:
         return GasBearing(self.params.with_overrides(overrides))
 
     # ----------------------------------------------------------------- helpers

@@ -234,7 +234,7 @@ class FilmSolver:
         scale = max(1.0, float(np.abs((g * ps * ps) @ self.W).sum()), float(lam) * 2 * np.pi)
         it = 0
         last_step = np.inf
-        for it in range(1, maxit + 1):
+        for it in range(1, maxit + 1):  # noqa: B007  (the count is returned after the loop)
             J = self._matrix(vals)
             lu = spla.splu(J, permc_spec=self.permc)
             dP = -lu.solve(r)

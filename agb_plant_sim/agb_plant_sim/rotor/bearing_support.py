@@ -24,6 +24,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 __all__ = ["BearingSupport", "condensed_impedance", "support_impedance"]
 
@@ -34,10 +35,10 @@ class BearingSupport:
     stiffness ``k`` = (kX, kY) [N/m] and damping ``c`` = (cX, cY) [N s/m] to ground."""
     bearing: str
     mass: float
-    k: tuple
-    c: tuple = (0.0, 0.0)
+    k: tuple[float, ...]
+    c: tuple[float, ...] = (0.0, 0.0)
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         self.k = tuple(float(v) for v in np.broadcast_to(np.asarray(self.k, float), (2,)))
         self.c = tuple(float(v) for v in np.broadcast_to(np.asarray(self.c, float), (2,)))
         if not self.mass > 0 or min(self.k) <= 0 or min(self.c) < 0:
@@ -57,7 +58,8 @@ def support_impedance(s: BearingSupport, w: float) -> np.ndarray:
     return s.K + 1j * w * s.C - w ** 2 * s.mass * np.eye(2)
 
 
-def condensed_impedance(Kf, Df, s: BearingSupport, w: float, Bf=None):
+def condensed_impedance(Kf: ArrayLike, Df: ArrayLike, s: BearingSupport, w: float,
+                        Bf: ArrayLike | None = None) -> tuple[np.ndarray, np.ndarray | None]:
     """Film (``Kf``, ``Df``, 2x2) in series with support ``s``, as seen by the
     journal at frequency w [rad/s]: ``(Z_eq, B_eq)`` with ``Z_eq`` 2x2 complex
     (``K_eq = Re Z_eq``, ``D_eq = Im Z_eq / w``) and the valve sensitivity

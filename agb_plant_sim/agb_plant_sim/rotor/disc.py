@@ -24,7 +24,7 @@ class Disc:
     Id: float     # diametral moment of inertia about the disc centre, kg m^2
     Ip: float     # polar moment of inertia, kg m^2
 
-    def matrices(self):
+    def matrices(self) -> tuple[np.ndarray, np.ndarray]:
         """4x4 ``(M, G)`` blocks on the node's DOFs."""
         M = np.diag([self.m, self.m, self.Id, self.Id])
         G = np.zeros((4, 4))

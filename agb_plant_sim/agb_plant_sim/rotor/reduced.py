@@ -137,7 +137,7 @@ class ReducedRotor:
 
     # ------------------------------------------------------------------ cache
     @classmethod
-    def of(cls, model, n_modes: int = 8, bearings=None) -> "ReducedRotor":
+    def of(cls, model, n_modes: int = 8, bearings=None) -> ReducedRotor:
         """The basis of ``model`` for ``n_modes`` modes and these bearings' nodes,
         built on first use and kept on the model (``model._reduced_bases``); rebuilt
         if the model's M, K_s or G changed since."""

@@ -14,7 +14,10 @@ and y, and the semi-major axis of the orbit ellipse.
 """
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
+from numpy.typing import ArrayLike
 
 from .assembly import RotorModel
 
@@ -23,8 +26,8 @@ __all__ = ["unbalance_response"]
 RPM = 2 * np.pi / 60
 
 
-def unbalance_response(model: RotorModel, speeds_rpm, unbalance_kgm: float, node_in: int,
-                       node_out: int, phase: float = 0.0, bearings=None) -> dict:
+def unbalance_response(model: RotorModel, speeds_rpm: ArrayLike, unbalance_kgm: float, node_in: int,
+                       node_out: int, phase: float = 0.0, bearings: Any = None) -> dict[str, Any]:
     speeds_rpm = np.asarray(speeds_rpm, float)
     X = np.zeros(speeds_rpm.size, complex)
     Y = np.zeros(speeds_rpm.size, complex)

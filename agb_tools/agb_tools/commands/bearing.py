@@ -128,9 +128,8 @@ def _fmt_static(s, gb):
 
 
 def plot_pressure(s, gb, path: Path) -> str:
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    from agb_tools.plotting import pyplot
+    plt = pyplot()
     fig, ax = plt.subplots(figsize=(8, 3.6))
     th = np.degrees(s.theta)
     cs = ax.pcolormesh(th, s.z * 1e3, (s.pressure - gb.pa) / 1e5, shading="auto", cmap="viridis")
@@ -202,9 +201,8 @@ def cmd_table(args) -> Result:
                                  f"{B[0, 0]:6.2f} {B[1, 1]:6.2f}")
     figs = []
     if not args.no_png:
-        import matplotlib
-        matplotlib.use("Agg")
-        import matplotlib.pyplot as plt
+        from agb_tools.plotting import pyplot
+        plt = pyplot()
         fig, axs = plt.subplots(1, 3, figsize=(12, 3.5))
         for ip, p in enumerate(tab.pressures):
             for ib, b in enumerate(tab.biases):
@@ -255,9 +253,8 @@ def cmd_equilibrium(args) -> Result:
                          f"        {q.eccentricity_ratio:6.3f}")
     figs = []
     if not args.no_png:
-        import matplotlib
-        matplotlib.use("Agg")
-        import matplotlib.pyplot as plt
+        from agb_tools.plotting import pyplot
+        plt = pyplot()
         fig, ax = plt.subplots(figsize=(6, 4))
         for p, v in up.items():
             ax.plot(speeds, np.array(v) * 1e6, "o-", label=f"{p / 1e5:g} bar")
@@ -286,9 +283,8 @@ def cmd_cd(args) -> Result:
         lines.append(f"{e[i]:6.1f}   " + "  ".join(f"{curves[v][i]:.3e}" for v in volts))
     figs = []
     if not args.no_png:
-        import matplotlib
-        matplotlib.use("Agg")
-        import matplotlib.pyplot as plt
+        from agb_tools.plotting import pyplot
+        plt = pyplot()
         fig, ax = plt.subplots(figsize=(5, 3.6))
         for v, c in curves.items():
             ax.plot(e / 100, np.array(c) * 1e5, label=f"{v:g} V")

@@ -9,16 +9,19 @@ out of the text.
 """
 from __future__ import annotations
 
+import argparse
+
 import json
 import os
 import subprocess
 import sys
 from pathlib import Path
+from typing import Any
 
-from agb_tools.cli import Result, UserError
+from agb_tools.cli import Result, SubParsers, UserError
 
 
-def register(sub, common):
+def register(sub: SubParsers, common: argparse.ArgumentParser) -> None:
     p = sub.add_parser("bench", parents=[common], help="run benchmarks (bench/bench_*.py)")
     p.add_argument("names", nargs="*", help="benchmarks to run (default: all); e.g. rotor bearing ros_loop")
     p.add_argument("--bench-dir", type=Path, default=None,
@@ -33,7 +36,7 @@ def _bench_dir(arg: Path | None) -> Path:
     raise UserError("no bench/ folder found: run from the agb checkout or pass --bench-dir")
 
 
-def run(args) -> Result:
+def run(args: argparse.Namespace) -> Result:
     folder = _bench_dir(args.bench_dir)
     scripts = {p.stem[len("bench_"):]: p for p in sorted(folder.glob("bench_*.py"))}
     names = args.names or list(scripts)
@@ -41,7 +44,8 @@ def run(args) -> Result:
     if unknown:
         raise UserError(f"unknown benchmark(s) {unknown}; available: {', '.join(scripts)}")
     env = dict(os.environ, OMP_NUM_THREADS="1", OPENBLAS_NUM_THREADS="1", MKL_NUM_THREADS="1")
-    outputs, lines = {}, []
+    outputs: dict[str, dict[str, Any]] = {}
+    lines: list[str] = []
     for n in names:
         proc = subprocess.run([sys.executable, str(scripts[n])], env=env, capture_output=True, text=True)
         text, report = _split(proc.stdout)
@@ -52,9 +56,10 @@ def run(args) -> Result:
     return Result({"benchmarks": outputs}, "\n".join(lines))
 
 
-def _split(stdout: str):
+def _split(stdout: str) -> tuple[str, Any]:
     """(text without the BENCH_JSON line, the parsed report or None)."""
-    keep, report = [], None
+    keep: list[str] = []
+    report = None
     for ln in stdout.splitlines():
         if ln.startswith("BENCH_JSON "):
             try:

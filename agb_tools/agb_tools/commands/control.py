@@ -316,9 +316,8 @@ def cmd_rootlocus(args) -> Result:
 
 
 def _plot(out, rl, dm, marks):
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    from agb_tools.plotting import pyplot
+    plt = pyplot()
 
     out.mkdir(parents=True, exist_ok=True)
     path = out / "root_locus.png"

@@ -247,9 +247,8 @@ def run_bag(args) -> Result:
 
 
 def _plot(out, runs, dt):
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    from agb_tools.plotting import pyplot
+    plt = pyplot()
 
     out.mkdir(parents=True, exist_ok=True)
     path = out / "identify_impacts.png"

@@ -1,13 +1,15 @@
 """``agb params show NAME``: print a parameter file after overrides."""
 from __future__ import annotations
 
+import argparse
+
 import yaml
 
 from agb_plant_sim.params import config_path, load
-from agb_tools.cli import Result
+from agb_tools.cli import Result, SubParsers
 
 
-def register(sub, common):
+def register(sub: SubParsers, common: argparse.ArgumentParser) -> None:
     p = sub.add_parser("params", help="inspect parameter files")
     ss = p.add_subparsers(dest="action", required=True)
     s = ss.add_parser("show", parents=[common], help="print a parameter file with overrides applied")
@@ -15,7 +17,7 @@ def register(sub, common):
     s.set_defaults(func=show)
 
 
-def show(args) -> Result:
+def show(args: argparse.Namespace) -> Result:
     params = load(args.name, args.overrides)
     data = params.to_dict()
     return Result({"file": str(config_path(args.name)), "params": data},

@@ -180,9 +180,8 @@ def cmd_campbell(args) -> Result:
 
 
 def _plot_campbell(c, out: Path) -> Path:
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    from agb_tools.plotting import pyplot
+    plt = pyplot()
     out.mkdir(parents=True, exist_ok=True)
     fig, ax = plt.subplots(figsize=(7, 5))
     for i in range(c.freq_hz.shape[1]):
@@ -244,9 +243,8 @@ def cmd_unbalance(args) -> Result:
 
 
 def _plot_unbalance(u, out: Path, me, node) -> Path:
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    from agb_tools.plotting import pyplot
+    plt = pyplot()
     out.mkdir(parents=True, exist_ok=True)
     fig, (a1, a2) = plt.subplots(2, 1, figsize=(7, 6), sharex=True)
     s = u["speeds_rpm"]

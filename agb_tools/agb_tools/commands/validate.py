@@ -13,12 +13,14 @@ to ``--out/calibration_<model>.json``.
 """
 from __future__ import annotations
 
+import argparse
+
 import time
 
-from agb_tools.cli import Result, UserError
+from agb_tools.cli import Result, SubParsers, UserError
 
 
-def register(sub, common):
+def register(sub: SubParsers, common: argparse.ArgumentParser) -> None:
     p = sub.add_parser("validate", parents=[common], help="thesis scoreboard of the rig model (issue 8)")
     p.add_argument("action", nargs="?", default="scoreboard", choices=("scoreboard", "calibrate"))
     p.add_argument("--calibrations", default=None,
@@ -30,7 +32,7 @@ def register(sub, common):
     p.set_defaults(func=run)
 
 
-def run(args) -> Result:
+def run(args: argparse.Namespace) -> Result:
     from agb_plant_sim.params import active_calibration, _calibration_doc
     if args.overrides:
         raise UserError("agb validate takes only --set calibration=NAME (the scoreboard is of the parameter files)")

@@ -90,9 +90,8 @@ def loop(args) -> Result:
 
 
 def _plot(out, prm, ol, cl, w_ol, w_cl):
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    from agb_tools.plotting import pyplot
+    plt = pyplot()
 
     out.mkdir(parents=True, exist_ok=True)
     path = out / "valve_hysteresis.png"

@@ -42,7 +42,7 @@ class Target:
     lo: float | None
     hi: float | None
     tol: str              # tolerance and why
-    q: tuple              # study quantity key(s): (k,) scalar or (kmin, kmax) range
+    q: tuple[str, ...]    # study quantity key(s): (k,) scalar or (kmin, kmax) range
     unit: str = ""
     scale: float = 1.0    # display multiplier
     split: str = "held-out"
@@ -263,5 +263,5 @@ TARGETS: list[Target] = [
 ]
 
 
-def by_id() -> dict:
+def by_id() -> dict[str, Target]:
     return {t.id: t for t in TARGETS}
