@@ -17,6 +17,7 @@ pkg = here.name
 project = tomllib.loads((here.parent / "pyproject.toml").read_text())
 nodes = project["tool"]["agb"]["nodes"].get(pkg, {})
 scripts = project["project"]["scripts"]
+config_ep = project["project"].get("entry-points", {}).get("agb.config", {})   # agb_common.params
 
 os.chdir(here)
 setup(
@@ -32,7 +33,8 @@ setup(
     extras_require={"test": ["pytest"]},
     zip_safe=False,
     entry_points={"console_scripts": [f"{exe}={scripts[cs]}" for exe, cs in nodes.items()]
-                  + (["agb=agb_tools.cli:main"] if pkg == "agb_tools" else [])},
+                  + (["agb=agb_tools.cli:main"] if pkg == "agb_tools" else []),
+                  "agb.config": [f"{pkg} = {config_ep[pkg]}"] if pkg in config_ep else []},
     options={"install": {"install_scripts": f"$base/lib/{pkg}"},
              "develop": {"script_dir": f"$base/lib/{pkg}"}},
 )

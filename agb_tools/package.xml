@@ -10,6 +10,7 @@
   <exec_depend>rclpy</exec_depend>
   <exec_depend>std_msgs</exec_depend>
   <exec_depend>agb_msgs</exec_depend>
+  <exec_depend>agb_common</exec_depend>
   <exec_depend>agb_plant_sim</exec_depend>
   <exec_depend>agb_controller</exec_depend>
   <exec_depend>agb_identification</exec_depend>

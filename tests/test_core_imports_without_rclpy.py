@@ -8,6 +8,7 @@ from __future__ import annotations
 import json
 import subprocess
 import sys
+from pathlib import Path
 
 PACKAGES = ("agb_common", "agb_plant_sim", "agb_controller", "agb_identification", "agb_tools")
 
@@ -34,9 +35,10 @@ print(json.dumps(out))
 """
 
 
-def test_every_core_module_imports_with_rclpy_blocked() -> None:
+def test_every_core_module_imports_with_rclpy_blocked(tmp_path: Path) -> None:
     code = f"PACKAGES = {PACKAGES!r}\n{PROBE}"
-    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300)
+    # from an empty folder: the checkout's colcon folders (agb_*/setup.py) must not shadow the packages
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300, cwd=tmp_path)
     assert r.returncode == 0, r.stderr
     res = json.loads(r.stdout.strip().splitlines()[-1])
     ros_layer = {m for m in res["failed"] if m.rsplit(".", 1)[-1].endswith("_node") or m in ROS_LAYER}

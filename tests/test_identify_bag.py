@@ -3,6 +3,7 @@ test equals the simulated one, with the force topic or with the onsets found
 in the response, against the FE model's modes."""
 from __future__ import annotations
 
+import dataclasses
 import json
 
 import numpy as np
@@ -47,8 +48,8 @@ def test_noise_and_runout_with_and_without_the_force_topic(tmp_path, capsys):
     noise = ["noise.displacement_rms=2e-8", "fe_linear.valves=false"]
     s = impact_test(PlantSimulation(load("plant", noise)), 3000.0)
     a = s["angle"]
-    s["y"] = s["y"] + np.column_stack([2e-6 * np.cos(a + 0.3) + 0.5e-6 * np.cos(2 * a),
-                                       1.5e-6 * np.sin(a + 0.3) + 0.4e-6 * np.sin(3 * a)])
+    s = dataclasses.replace(s, y=s["y"] + np.column_stack([2e-6 * np.cos(a + 0.3) + 0.5e-6 * np.cos(2 * a),
+                                                           1.5e-6 * np.sin(a + 0.3) + 0.4e-6 * np.sin(3 * a)]))
     write_impact_bag(tmp_path / "force", s)
     write_impact_bag(tmp_path / "noforce", s, force_topic=False)
     st = read_impact_stream(tmp_path / "noforce")

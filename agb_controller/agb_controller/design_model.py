@@ -123,7 +123,7 @@ _CONTEXTS: dict[str, _Context] = {}
 
 def _context(plant_params: Params | None) -> _Context:
     from agb_plant_sim.params import calibration_digest
-    p = plant_params if plant_params is not None else load("plant")
+    p = plant_params if plant_params is not None else load("agb_plant_sim:plant")
     key = p.digest() + calibration_digest()      # rotor/bearing values come with the calibration
     if key not in _CONTEXTS:
         _CONTEXTS[key] = _Context(p)

@@ -19,7 +19,7 @@ import math
 
 import numpy as np
 
-from agb_plant_sim.params import Params, load
+from agb_common.params import Params, load
 
 __all__ = ["p_controller_tf", "pid_controller_tf", "lqr_controller_tf", "valve_tf", "closed_loop_frf"]
 
@@ -56,7 +56,7 @@ def valve_tf(z, slope: float, valve_params: Params | None = None):
     """Small-signal response of one valve (command -> effective voltage seen by
     the film in the same plant step) around a stack of slope ``slope`` V/V."""
     from agb_plant_sim.piezo_valve import ValveParams
-    vp = ValveParams.from_params(valve_params if valve_params is not None else load("valve"))
+    vp = ValveParams.from_params(valve_params if valve_params is not None else load("agb_plant_sim:valve"))
     kp, kd, N, t = vp.kp, vp.kd, vp.derivative_filter, vp.sample_time
     g = float(slope)
     Av = np.array([[-g * (kp + N * kd), -g * N], [-t * N * kd, 1 - t * N]])

@@ -139,7 +139,7 @@ def design_from_params(p: Params | None = None) -> LQRDesign:
     if not isinstance(ov, list) or not all(isinstance(x, str) for x in ov):
         from agb_plant_sim.params import ParamError
         raise ParamError(p.source, "lqr.plant_overrides", f"expected a list of KEY=VALUE strings, got {ov!r}")
-    plant = load("plant", ov)
+    plant = load("agb_plant_sim:plant", ov)
     from agb_plant_sim.params import calibration_digest
     key = "|".join([s.digest(), plant.digest(), repr(ts), calibration_digest()])
     if key not in _DESIGNS:

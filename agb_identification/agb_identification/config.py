@@ -29,7 +29,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from agb_plant_sim.params import ParamError, Params, load
+from agb_common.params import ParamError, Params, load
 
 __all__ = ["SampleLimits", "IdentificationConfig"]
 
@@ -105,14 +105,14 @@ class IdentificationConfig:
         if r.get_any("sample_time", None) is not None:
             dt = r.float("sample_time", positive=True, hi=0.45 / band[0])
         elif dt is None:
-            dt = load("plant").float("step.dt", positive=True)
+            dt = load("agb_plant_sim:plant").float("step.dt", positive=True)
         if not (np.isfinite(dt) and 0 < dt <= 0.45 / band[0]):
             raise ParamError(p.source, "record.sample_time",
                              f"the plant's step {dt} s is outside (0, 0.45 / band[0] = {0.45 / band[0]:g}] s")
         if r.get_any("gap", None) is not None:
             gap = r.float("gap", positive=True)
         elif gap is None:
-            gap = load("bearing").float("bearing.clearance", positive=True)
+            gap = load("agb_plant_sim:bearing").float("bearing.clearance", positive=True)
         buffer = nd.float("buffer", positive=True, hi=600.0)
         window = r.float("window", positive=True, hi=buffer)
         pre = r.int("pre_samples", lo=0, hi=max(int(window / dt) - 1, 0))

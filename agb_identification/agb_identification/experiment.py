@@ -16,12 +16,59 @@ the speed grid point), the reference the identification is compared with.
 from __future__ import annotations
 
 import math
-
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
-__all__ = ["half_sine", "impact_test", "plant_modes"]
+from agb_common.results import ResultMapping
+
+__all__ = ["half_sine", "impact_test", "plant_modes", "ImpactTest"]
+
+
+@dataclass(frozen=True, eq=False)
+class ImpactTest(ResultMapping):
+    """The stream of one simulated hammer test (N samples).
+
+    Also a read-only mapping over these fields (``test["y"]``), as the dict it replaces.
+
+    Attributes
+    ----------
+    y : ndarray, shape (N, 2)
+        Measured disc displacement (X, Y) [m].
+    angle : ndarray, shape (N,)
+        Encoder angle [rad].
+    omega : ndarray, shape (N,)
+        Spin speed [rad/s].
+    force : ndarray, shape (N, 2)
+        Hammer force on the disc (X, Y), acting over sample k [N].
+    dt : float
+        Sample time [s].
+    rpm : float
+        Test speed [rpm].
+    journal : ndarray, shape (N, 2), or None
+        Journal displacement [m] (None for a model without a journal).
+    onsets : list of int
+        Samples of the vertical and the horizontal impact.
+    peak : float
+        Hammer peak force [N].
+    duration : float
+        Hammer pulse duration [s].
+    touchdown : bool
+        Whether the journal reached the touchdown limit during the test.
+    """
+
+    y: np.ndarray
+    angle: np.ndarray
+    omega: np.ndarray
+    force: np.ndarray
+    dt: float
+    rpm: float
+    journal: np.ndarray | None
+    onsets: list[int]
+    peak: float
+    duration: float
+    touchdown: bool
 
 
 #: longest simulated test segment [s] (settle, reference, window, rest): 600 s is 3
@@ -36,9 +83,22 @@ def _check(name: str, v: Any, lo: float, hi: float, unit: str) -> float:
 
 
 def half_sine(peak: float, duration: float, dt: float) -> np.ndarray:
-    """Samples of a half-sine pulse (the plant node's hammer): n = round(duration/dt)
-    samples ``peak sin(pi (i + 1/2) / n)``; ``duration`` in [dt/2, 1 s], ``peak``
-    finite."""
+    """Samples of a half-sine pulse (the plant node's hammer).
+
+    Parameters
+    ----------
+    peak : float
+        Peak force [N], finite.
+    duration : float
+        Pulse duration [s], in [dt/2, 1 s].
+    dt : float
+        Sample time [s].
+
+    Returns
+    -------
+    ndarray, shape (n,)
+        n = round(duration/dt) samples ``peak sin(pi (i + 1/2) / n)`` [N].
+    """
     dt = _check("sample time dt", dt, 1e-9, 1.0, "s")
     duration = _check("pulse duration", duration, 0.5 * dt, 1.0, "s")
     _check("pulse peak", peak, -1e9, 1e9, "N")
@@ -48,13 +108,33 @@ def half_sine(peak: float, duration: float, dt: float) -> np.ndarray:
 
 def impact_test(sim: Any, rpm: float, *, peak: float = 20.0, duration: float = 1.0e-3,
                 settle: float = 0.3, reference: float = 0.2, window: float = 0.2,
-                rest: float = 0.05) -> dict[str, Any]:
-    """Stream of a vertical then a horizontal impact at constant ``rpm``.
+                rest: float = 0.05) -> ImpactTest:
+    """Stream of a vertical then a horizontal impact at constant speed.
 
-    ``peak`` [N] and ``duration`` [s] of the half-sine; ``settle`` [s] before
-    the reference (unbalance transient), ``reference`` [s] without impact
-    (extended to two revolutions at low speed), ``window`` [s] after each
-    impact plus ``rest`` [s] of decay before the next one."""
+    Parameters
+    ----------
+    sim : PlantSimulation
+        The plant, advanced in place.
+    rpm : float
+        Test speed [rpm].
+    peak : float
+        Hammer peak force [N].
+    duration : float
+        Half-sine duration [s].
+    settle : float
+        Time before the reference (unbalance transient) [s].
+    reference : float
+        Stretch without impact [s] (extended to two revolutions at low speed).
+    window : float
+        Recorded time after each impact [s].
+    rest : float
+        Decay after each window before the next impact [s].
+
+    Returns
+    -------
+    ImpactTest
+        The recorded stream.
+    """
     dt = sim.dt
     _check("rpm", rpm, 0.0, 1e6, "rpm")
     for name, v in (("settle", settle), ("reference", reference), ("window", window), ("rest", rest)):
@@ -82,14 +162,28 @@ def impact_test(sim: Any, rpm: float, *, peak: float = 20.0, duration: float = 1
         if has_journal:
             journal[k] = sim.plant.z[sim.plant.i_journal]
         sim.step(u, force[k])
-    return {"y": y, "angle": angle, "omega": omega, "force": force, "dt": dt, "rpm": rpm,
-            "journal": journal if has_journal else None, "onsets": [n_ref, n_ref + n_win],
-            "peak": peak, "duration": duration, "touchdown": sim.touchdown}
+    return ImpactTest(y=y, angle=angle, omega=omega, force=force, dt=dt, rpm=rpm,
+                      journal=journal if has_journal else None, onsets=[n_ref, n_ref + n_win],
+                      peak=peak, duration=duration, touchdown=sim.touchdown)
 
 
 def plant_modes(sim: Any, rpm: float, n_modes: int = 4) -> Any:
-    """Modes of the FE plant at ``rpm`` (must be a grid speed of the plant) with the
-    plant's bearing coefficients there (``rotor.modal`` with ``with_gas_bearing``)."""
+    """Modes of the FE plant with the plant's own bearing coefficients.
+
+    Parameters
+    ----------
+    sim : PlantSimulation
+        With the ``fe_linear`` plant.
+    rpm : float
+        Speed [rpm]; must be a grid speed of the plant.
+    n_modes : int
+        Number of modes.
+
+    Returns
+    -------
+    object
+        The result of ``rotor.modal`` with ``with_gas_bearing`` at that speed.
+    """
     from agb_plant_sim.rotor.modal import modal
     from agb_plant_sim.rotor.rig import with_gas_bearing
 

@@ -63,7 +63,7 @@ import numpy as np
 from scipy.optimize import least_squares
 from scipy.signal import lfilter
 
-from agb_plant_sim.discretize import zoh as _zoh
+from agb_common.discretize import zoh as _zoh
 
 __all__ = ["ImpactRecord", "GreyBoxResult", "zoh", "simulate", "state_matrix", "modes",
            "nrmse_fit", "initial_guess", "identify", "IdentificationError"]

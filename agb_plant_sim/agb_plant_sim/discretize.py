@@ -1,47 +1,4 @@
-"""Exact zero-order and polynomial-hold discretisations, shared by the sampled models of agb."""
-from __future__ import annotations
-
-import numpy as np
-from numpy.typing import ArrayLike
-from scipy.linalg import expm
+"""Moved to :mod:`agb_common.discretize` (issue 13); this re-export keeps the old path working."""
+from agb_common.discretize import polynomial_hold, zoh
 
 __all__ = ["zoh", "polynomial_hold"]
-
-
-def zoh(A: ArrayLike, B: ArrayLike, dt: float) -> tuple[np.ndarray, np.ndarray]:
-    """(Ad, Bd) of ż = A z + B u with u held over each sample of ``dt``:
-    the blocks of expm([[A, B], [0, 0]] dt)."""
-    A = np.atleast_2d(np.asarray(A, float))
-    B = np.asarray(B, float).reshape(A.shape[0], -1)
-    n, m = A.shape[0], B.shape[1]
-    big = np.zeros((n + m, n + m))
-    big[:n, :n], big[:n, n:] = A, B
-    phi = expm(big * dt)
-    return phi[:n, :n], phi[:n, n:]
-
-
-
-def polynomial_hold(A: ArrayLike, B: ArrayLike, dt: float, order: int = 2) -> tuple[np.ndarray, list[np.ndarray]]:
-    """(Ad, [B0, ..., B_order]) of ż = A z + B u with u a polynomial over each
-    sample, u(s) = sum_k c_k (s/dt)^k:  z1 = Ad z0 + sum_k B_k c_k, where
-    B_k = int_0^dt e^{A (dt - s)} B (s/dt)^k ds (B0 is the zero-order hold,
-    B0 + B1 (u1 - u0) the first-order hold).
-
-    From one matrix exponential of the system augmented with the chain of
-    integrators that generates the polynomial (Van Loan 1978, IEEE TAC 23:395;
-    the FOH case in Franklin, Powell & Workman, Digital Control, §6.3)."""
-    A = np.atleast_2d(np.asarray(A, float))
-    B = np.asarray(B, float).reshape(A.shape[0], -1)
-    n, m = A.shape[0], B.shape[1]
-    N = n + (order + 1) * m
-    big = np.zeros((N, N))
-    big[:n, :n], big[:n, n:n + m] = A * dt, B * dt
-    for k in range(order):               # y_k' = y_{k+1}: y_0(sigma) = sum_k y_k(0) sigma^k / k!
-        big[n + k * m:n + (k + 1) * m, n + (k + 1) * m:n + (k + 2) * m] = np.eye(m)
-    phi = expm(big)
-    out: list[np.ndarray] = []
-    fact = 1.0
-    for k in range(order + 1):
-        fact *= max(k, 1)
-        out.append(phi[:n, n + k * m:n + (k + 1) * m] * fact)
-    return phi[:n, :n], out

@@ -24,8 +24,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from agb_plant_sim.discretize import zoh
-from agb_plant_sim.params import Params, load
+from agb_common.discretize import zoh
+from agb_common.params import Params, load
 
 __all__ = ["FELinearPlant", "LinearisedRig", "linearised_rig"]
 

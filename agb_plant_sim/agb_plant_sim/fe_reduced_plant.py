@@ -21,7 +21,7 @@ import numpy as np
 
 from agb_plant_sim.fe_plant import FELinearPlant
 from agb_plant_sim.modal_reduction import reduce_modal
-from agb_plant_sim.params import Params
+from agb_common.params import Params
 
 __all__ = ["FEReducedPlant"]
 
@@ -100,7 +100,7 @@ def reduction_error(p: Params, cutoffs_hz, freqs_hz=None, speed_index=None, prog
     continuous and as stepped (ZOH at ``step.dt``), max over the grid speeds
     ``speed_index`` (default all), relative to each FRF's peak; and the 1X unbalance
     response of the disc at every grid speed, relative pointwise. Returns a dict."""
-    from agb_plant_sim.discretize import zoh
+    from agb_common.discretize import zoh
     from agb_plant_sim.fe_plant import linearised_rig
     from agb_plant_sim.rotor.rig import state_space
 

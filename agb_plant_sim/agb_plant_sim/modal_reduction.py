@@ -35,7 +35,7 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.linalg as sla
 
-from agb_plant_sim.discretize import zoh
+from agb_common.discretize import zoh
 
 __all__ = ["ModalModel", "reduce_modal", "ModeCountError"]
 

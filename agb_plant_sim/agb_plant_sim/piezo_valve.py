@@ -147,7 +147,7 @@ class ValveParams:
         p.str("hysteresis.model", choices=("prandtl_ishlinskii",))
         order = tuple(p.get_any("pairing.order"))
         if order != INJECTORS:
-            from agb_plant_sim.params import ParamError
+            from agb_common.params import ParamError
             raise ParamError(p.source, "pairing.order",
                              f"must be {list(INJECTORS)} (fixed by agb_msgs/ValveState), got {list(order)}")
         return v
@@ -277,7 +277,7 @@ class PiezoStacks:
                              prm.reference_feedforward)
         self.sensor_gain = prm.sensor_full_scale / prm.travel          # V/m
         if prm.dynamics == "second_order":
-            from agb_plant_sim.discretize import zoh
+            from agb_common.discretize import zoh
             wn = 2 * math.pi * prm.resonance_hz
             z = prm.damping_ratio
             Ad, Bd = zoh([[0.0, 1.0], [-wn * wn, -2 * z * wn]], [0.0, wn * wn], prm.sample_time)

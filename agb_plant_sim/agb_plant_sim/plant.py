@@ -36,8 +36,8 @@ import math
 
 import numpy as np
 
-from agb_plant_sim.discretize import zoh
-from agb_plant_sim.params import ParamError, Params, load
+from agb_common.discretize import zoh
+from agb_common.params import ParamError, Params, load
 
 __all__ = ["DiscretePlant", "TwoDofPlant", "PlantSimulation", "equivalent_2dof", "build_plant",
            "valve_params", "valve_overrides"]

@@ -26,7 +26,8 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from agb_plant_sim.params import ParamError
+from agb_common.params import ParamError
+from agb_common.results import ResultMapping
 
 #: the ``sub`` argument of each command module's ``register(sub, common)``
 if TYPE_CHECKING:
@@ -50,6 +51,8 @@ class Result:
 
 
 def _jsonable(obj: Any) -> Any:
+    if isinstance(obj, ResultMapping):           # typed results (agb_common.results)
+        return _jsonable(obj.to_dict())
     if isinstance(obj, dict):
         return {str(k): _jsonable(v) for k, v in obj.items()}
     if isinstance(obj, (list, tuple)):
@@ -93,7 +96,7 @@ def _select_calibration(args: argparse.Namespace) -> None:
     file (config/calibration.yaml) for this command; it is not a file key."""
     import os
 
-    from agb_plant_sim.params import CALIBRATION_ENV, active_calibration
+    from agb_plant_sim.calibration import CALIBRATION_ENV, active_calibration
     rest = []
     for ov in getattr(args, "overrides", []) or []:
         key, _, val = ov.partition("=")

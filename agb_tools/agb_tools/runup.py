@@ -124,7 +124,7 @@ def run_runup(cfg: RunupConfig, progress=None) -> RunupResult:
         # a simulated rig needs no network: only nodes on this host can reach it (README threat
         # model); an explicit ROS_AUTOMATIC_DISCOVERY_RANGE of the user's is kept
         os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
-    plant_params = load("plant", cfg.plant_overrides)
+    plant_params = load("agb_plant_sim:plant", cfg.plant_overrides)
     spinup = plant_params.float("speed.max_acceleration", positive=True)
     limit = plant_params.float("limits.displacement", positive=True)
     valves = plant_params.str("loop.valves", choices=("node", "internal"))

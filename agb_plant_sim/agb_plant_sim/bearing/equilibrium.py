@@ -25,9 +25,40 @@ class EquilibriumError(RuntimeError):
 def solve_equilibrium(eval_fk: Callable[[np.ndarray], tuple[np.ndarray, np.ndarray, Any]], load: ArrayLike,
                       h0: float, e0: ArrayLike = (0.0, 0.0), tol: float = 1e-7, maxit: int = 40,
                       emax: float = 0.95) -> tuple[np.ndarray, Any, int]:
-    """``eval_fk(e) -> (F (2,), K (2x2), state)``; returns (e, state, iterations).
+    """Journal position where the film force balances the load (damped Newton).
 
-    ``tol``: force imbalance tolerance relative to max(|load|, 1 N)."""
+    Parameters
+    ----------
+    eval_fk : callable
+        ``eval_fk(e) -> (F, K, state)``: film force F (2,) [N], stiffness
+        K = -dF/de (2, 2) [N/m] and the solver state at journal position e [m].
+    load : array_like, shape (2,)
+        Static load W on the journal (X, Y) [N].
+    h0 : float
+        Radial clearance [m]; Newton steps are capped at h0/4.
+    e0 : array_like, shape (2,)
+        Starting position [m].
+    tol : float
+        Force imbalance tolerance relative to max(|W|, 1 N) [-].
+    maxit : int
+        Newton iterations.
+    emax : float
+        Largest eccentricity tried, as a fraction of h0 [-].
+
+    Returns
+    -------
+    e : ndarray, shape (2,)
+        Equilibrium position [m].
+    state : object
+        The solver state there.
+    iterations : int
+        Newton iterations used.
+
+    Raises
+    ------
+    EquilibriumError
+        Singular stiffness, a failed line search, or no convergence.
+    """
     W = np.asarray(load, float)
     e = np.asarray(e0, float).copy()
     F, K, st = eval_fk(e)

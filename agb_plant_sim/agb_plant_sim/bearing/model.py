@@ -27,7 +27,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from agb_plant_sim.params import Params, ParamError, load
+from agb_common.params import Params, ParamError, load
 
 from .equilibrium import solve_equilibrium
 from .grid import Grid

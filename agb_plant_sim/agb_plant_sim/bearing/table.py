@@ -24,7 +24,7 @@ from pathlib import Path
 
 import numpy as np
 
-from agb_plant_sim.params import Params
+from agb_common.params import Params
 
 from .equilibrium import EquilibriumError
 from .model import INJECTORS, GasBearing, rpm_to_rad

@@ -46,24 +46,57 @@ class BearingSupport:
 
     @property
     def K(self) -> np.ndarray:
+        """Stiffness matrix diag(kX, kY) [N/m]."""
         return np.diag(self.k)
 
     @property
     def C(self) -> np.ndarray:
+        """Damping matrix diag(cX, cY) [N s/m]."""
         return np.diag(self.c)
 
 
 def support_impedance(s: BearingSupport, w: float) -> np.ndarray:
-    """Dynamic stiffness of the housing on its support at frequency w [rad/s] (2x2 complex)."""
+    """Dynamic stiffness of the housing on its support, K + i w C - w² m I.
+
+    Parameters
+    ----------
+    s : BearingSupport
+        The housing and its support.
+    w : float
+        Frequency [rad/s].
+
+    Returns
+    -------
+    ndarray of complex, shape (2, 2)
+        Dynamic stiffness [N/m].
+    """
     return s.K + 1j * w * s.C - w ** 2 * s.mass * np.eye(2)
 
 
 def condensed_impedance(Kf: ArrayLike, Df: ArrayLike, s: BearingSupport, w: float,
                         Bf: ArrayLike | None = None) -> tuple[np.ndarray, np.ndarray | None]:
-    """Film (``Kf``, ``Df``, 2x2) in series with support ``s``, as seen by the
-    journal at frequency w [rad/s]: ``(Z_eq, B_eq)`` with ``Z_eq`` 2x2 complex
-    (``K_eq = Re Z_eq``, ``D_eq = Im Z_eq / w``) and the valve sensitivity
-    ``B_eq = (Z_f + Z_s)^-1 Z_s B_f`` (None if ``Bf`` is None)."""
+    """Film in series with the housing support, as seen by the journal.
+
+    Parameters
+    ----------
+    Kf : array_like, shape (2, 2)
+        Film stiffness [N/m].
+    Df : array_like, shape (2, 2)
+        Film damping [N s/m].
+    s : BearingSupport
+        The housing and its support.
+    w : float
+        Frequency [rad/s].
+    Bf : array_like, shape (2, n), optional
+        Film force per valve volt [N/V].
+
+    Returns
+    -------
+    Z_eq : ndarray of complex, shape (2, 2)
+        Equivalent dynamic stiffness [N/m]: K_eq = Re Z_eq, D_eq = Im Z_eq / w.
+    B_eq : ndarray, shape (2, n), or None
+        Valve sensitivity (Z_f + Z_s)^-1 Z_s B_f [N/V] (None if ``Bf`` is None).
+    """
     Zf = np.asarray(Kf, float) + 1j * w * np.asarray(Df, float)
     Zs = support_impedance(s, w)
     Zeq = Zf - Zf @ np.linalg.solve(Zf + Zs, Zf)

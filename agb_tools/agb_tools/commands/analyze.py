@@ -50,7 +50,7 @@ def _speeds(text: str) -> list[float]:
 
 
 def run(args) -> Result:
-    from agb_plant_sim.params import load
+    from agb_common.params import load
     from agb_tools.analysis import analyze_runup
     from agb_tools.bag import BagError
     from agb_tools.figures import orbits_figure, runup_envelope_figure, sync_1x_figure, waterfall_figure
@@ -62,7 +62,7 @@ def run(args) -> Result:
         raise UserError(f"--revs must be >= 1, got {args.revs}")
     if args.dt is not None and not (math.isfinite(args.dt) and args.dt > 0):
         raise UserError(f"--dt must be a positive number of seconds, got {args.dt}")
-    limit = args.limit if args.limit is not None else load("plant", args.overrides).float(
+    limit = args.limit if args.limit is not None else load("agb_plant_sim:plant", args.overrides).float(
         "limits.displacement", positive=True)
     show = not (args.quiet or args.json)
 

@@ -16,7 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
-from agb_plant_sim.params import load
+from agb_common.params import load
 from agb_tools.figures import save_figure
 from agb_tools.cli import Result, UserError
 
@@ -80,7 +80,7 @@ def register(sub, common):
 
 def _bearing(args):
     from agb_plant_sim.bearing import GasBearing
-    return GasBearing(load("bearing", args.overrides))
+    return GasBearing(load("agb_plant_sim:bearing", args.overrides))
 
 
 def _load(args, gb):
@@ -173,7 +173,7 @@ def cmd_coefficients(args) -> Result:
 
 def cmd_table(args) -> Result:
     from agb_plant_sim.bearing.table import coefficient_table
-    params = load("bearing", args.overrides)
+    params = load("agb_plant_sim:bearing", args.overrides)
     speeds = None if args.speeds is None else _floats(args.speeds, name="--speeds")
     pressures = None if args.pressures is None else _floats(args.pressures, name="--pressures")
     biases = None if args.biases is None else _floats(args.biases, name="--biases")
@@ -229,7 +229,7 @@ def cmd_table(args) -> Result:
 def cmd_equilibrium(args) -> Result:
     from agb_plant_sim.bearing import rpm_to_rad
     from agb_plant_sim.bearing.equilibrium import EquilibriumError
-    params = load("bearing", args.overrides)
+    params = load("agb_plant_sim:bearing", args.overrides)
     from agb_plant_sim.bearing import GasBearing
     pressures = _floats(args.pressures, name="--pressures")
     speeds = _floats(args.speeds, name="--speeds")
@@ -271,7 +271,7 @@ def cmd_equilibrium(args) -> Result:
 
 def cmd_cd(args) -> Result:
     from agb_plant_sim.bearing.injection import CdModel
-    params = load("bearing", args.overrides)
+    params = load("agb_plant_sim:bearing", args.overrides)
     dis = params.section("discharge")
     m = CdModel(kind="eu", u_closed=dis.float("closed_voltage", positive=True), eu_pressure_scaling=False,
                 eu_fit_max_voltage=dis.float("eu_fit_max_voltage", positive=True))

@@ -78,7 +78,7 @@ def cmd_frf(args) -> Result:
     import math
 
     from agb_controller.frf import closed_loop_frf, p_controller_tf
-    from agb_plant_sim.params import load
+    from agb_common.params import load
 
     try:
         kps = [float(k) for k in args.kp.split(",") if k.strip()]
@@ -89,9 +89,9 @@ def cmd_frf(args) -> Result:
         raise UserError("--rpm must lie in 0..12000 and all numbers be finite")
     if args.pressure <= 1.013 or not (0 < args.fmin < args.fmax):
         raise UserError("need --pressure above ambient [bar abs] and 0 < --fmin < --fmax")
-    cp = load("controller", args.overrides)
+    cp = load("agb_controller:controller", args.overrides)
     ts, cutoff = cp.float("sample_time", positive=True), cp.float("p.cutoff", positive=True)
-    pp = load("plant", [f"fe_linear.bearing_overrides=['injection.supply_pressure={args.pressure * 1e5}']"])
+    pp = load("agb_plant_sim:plant", [f"fe_linear.bearing_overrides=['injection.supply_pressure={args.pressure * 1e5}']"])
     freqs = np.linspace(args.fmin, args.fmax, 351)
     if args.controllers:
         return _frf_compare(args, cp, pp, freqs, ts)
@@ -125,9 +125,9 @@ def cmd_frf(args) -> Result:
 
 
 def _params(args):
-    from agb_plant_sim.params import load
+    from agb_common.params import load
 
-    cp = load("controller", args.overrides)
+    cp = load("agb_controller:controller", args.overrides)
     ov = list(cp.get_any("lqr.plant_overrides", []) or []) + list(args.plant_overrides)
     extra = {"lqr.plant_overrides": ov}
     if args.rpm is not None:
@@ -135,7 +135,7 @@ def _params(args):
             raise UserError(f"--rpm must be a finite non-negative speed, got {args.rpm}")
         extra["lqr.design_speed_rpm"] = float(args.rpm)
     cp = cp.with_overrides(extra)
-    plant = load("plant", ov)
+    plant = load("agb_plant_sim:plant", ov)
     return cp, plant
 
 

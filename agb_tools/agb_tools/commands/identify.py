@@ -29,7 +29,7 @@ from pathlib import Path
 
 import numpy as np
 
-from agb_plant_sim.params import load
+from agb_common.params import load
 from agb_tools.figures import save_figure
 from agb_tools.cli import Result, UserError
 
@@ -80,8 +80,8 @@ def run(args) -> Result:
     if args.bag is not None:
         return run_bag(args)
     speeds = _speeds(args.rpm)
-    plant_params = load("plant", args.overrides)
-    idp = load("identification", args.id_overrides)
+    plant_params = load("agb_plant_sim:plant", args.overrides)
+    idp = load("agb_identification:identification", args.id_overrides)
     sim = PlantSimulation(plant_params)
     if not hasattr(sim.plant, "speeds_rpm"):
         raise UserError("agb identify compares with the FE modal analysis: needs model=fe_linear")
@@ -187,8 +187,8 @@ def run_bag(args) -> Result:
     from agb_tools.bag import BagError
     from agb_tools.impact_bag import onsets_from_response, read_impact_stream, refine_onsets, half_sine_force
 
-    idp = load("identification", args.id_overrides)
-    plant_params = load("plant", args.overrides)
+    idp = load("agb_identification:identification", args.id_overrides)
+    plant_params = load("agb_plant_sim:plant", args.overrides)
     sim = PlantSimulation(plant_params)
     h, r, gap, opts = _options(idp, sim.clearance)
     window = r.float("window", positive=True)

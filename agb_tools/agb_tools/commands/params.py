@@ -5,7 +5,7 @@ import argparse
 
 import yaml
 
-from agb_plant_sim.params import config_path, load
+from agb_common.params import config_path, load
 from agb_tools.cli import Result, SubParsers
 
 

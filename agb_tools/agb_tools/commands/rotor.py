@@ -71,7 +71,7 @@ def _mre_bearing(args, p):
     import math
 
     from agb_plant_sim.bearing.table import coefficient_table
-    from agb_plant_sim.params import load
+    from agb_common.params import load
     from agb_plant_sim.rotor import TableBearing
     from agb_plant_sim.rotor.rig import build_rig, gas_bearing_static_load
 
@@ -80,7 +80,7 @@ def _mre_bearing(args, p):
         if not (math.isfinite(args.pressure) and args.pressure > 1.013):
             raise UserError(f"--pressure must be an absolute supply pressure above ambient [bar], got {args.pressure}")
         ov.append(f"injection.supply_pressure={args.pressure * 1e5}")
-    bp = load("bearing", ov)
+    bp = load("agb_plant_sim:bearing", ov)
     top = max(getattr(args, "rpm_max", None) or p.float("analysis.speed_max_rpm", 12000.0), getattr(args, "rpm", 0.0) or 0.0)
     speeds = np.linspace(0.0, top, 25)
     W = gas_bearing_static_load(build_rig(p))

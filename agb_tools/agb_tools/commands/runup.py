@@ -3,7 +3,7 @@ from __future__ import annotations
 
 import math
 
-from agb_plant_sim.params import load
+from agb_common.params import load
 from agb_tools.cli import Result, UserError
 
 
@@ -44,12 +44,12 @@ def run(args) -> Result:
     if args.end_rpm <= args.start_rpm or args.rate <= 0:
         raise UserError("need --to > --from and --rate > 0")
     ns = _namespace(args.namespace)
-    plant = load("plant", args.overrides)           # validates the overrides up front
+    plant = load("agb_plant_sim:plant", args.overrides)           # validates the overrides up front
     limit = plant.float("limits.displacement", positive=True)
     max_rpm = plant.float("speed.max_omega") * 60 / (2 * math.pi)
     if args.end_rpm > max_rpm + 1e-6:
         raise UserError(f"--to {args.end_rpm:.0f} rpm exceeds the drive limit {max_rpm:.0f} rpm")
-    ulim = load("controller", args.controller_overrides).float("output_limit")
+    ulim = load("agb_controller:controller", args.controller_overrides).float("output_limit")
 
     curves, runs, lines, figs = {}, {}, [], []
     for mode in modes:

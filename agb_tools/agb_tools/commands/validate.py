@@ -33,7 +33,7 @@ def register(sub: SubParsers, common: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> Result:
-    from agb_plant_sim.params import active_calibration, _calibration_doc
+    from agb_plant_sim.calibration import active_calibration, calibration_doc
     if args.overrides:
         raise UserError("agb validate takes only --set calibration=NAME (the scoreboard is of the parameter files)")
     if args.action == "calibrate":
@@ -43,7 +43,7 @@ def run(args: argparse.Namespace) -> Result:
         res = calibrate(args.out, args.model)
         return Result(res, res["text"])
     from agb_tools.validation import scoreboard as sb
-    sets = _calibration_doc()["sets"]
+    sets = calibration_doc()["sets"]
     names = [s.strip() for s in args.calibrations.split(",")] if args.calibrations else \
         list(dict.fromkeys([active_calibration(), "nominal"]))
     for n in names:

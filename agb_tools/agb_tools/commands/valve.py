@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from agb_plant_sim.params import load
+from agb_common.params import load
 from agb_tools.figures import save_figure
 from agb_tools.cli import Result
 
@@ -33,7 +33,7 @@ def loop(args) -> Result:
         staircase_response)
     from agb_tools.cli import UserError
 
-    params = load("valve", args.overrides)
+    params = load("agb_plant_sim:valve", args.overrides)
     prm = ValveParams.from_params(params)
     step_v = args.step_v if args.step_v is not None else params.float("staircase.step_v", positive=True)
     dwell = args.dwell if args.dwell is not None else params.float("staircase.dwell", positive=True)

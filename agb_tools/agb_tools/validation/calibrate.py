@@ -125,7 +125,7 @@ def calibrate(out: Path, model: str = "valve_housing", x0=None, max_nfev: int = 
     import os
     from scipy.optimize import least_squares
 
-    from agb_plant_sim.params import CALIBRATION_ENV
+    from agb_plant_sim.calibration import CALIBRATION_ENV
     if model not in MODELS:
         raise ValueError(f"unknown calibration model {model!r} (have {', '.join(MODELS)})")
     names = MODELS[model]

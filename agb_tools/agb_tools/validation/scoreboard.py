@@ -23,11 +23,12 @@ from .targets import TARGETS, Target
 
 __all__ = ["evaluate", "rows", "report_text", "report_markdown", "cache_key"]
 
-_FILES = ("bearing", "rotor", "plant", "valve", "controller", "calibration")
+_FILES = ("agb_plant_sim:bearing", "agb_plant_sim:rotor", "agb_plant_sim:plant", "agb_plant_sim:valve",
+          "agb_controller:controller", "agb_plant_sim:calibration")
 
 
 def cache_key(calibration: str, extra: dict | None = None) -> str:
-    from agb_plant_sim.params import config_path
+    from agb_common.params import config_path
     h = hashlib.sha256()
     for f in _FILES:
         h.update(config_path(f).read_bytes())
@@ -68,7 +69,7 @@ def _bar(i, n, label, t0, stream=sys.stderr):
 def evaluate(calibration: str, refresh: bool = False, progress: bool = True) -> dict:
     """Quantities of every study for calibration set ``calibration`` (cached)."""
     from agb_plant_sim.bearing.table import cache_dir
-    from agb_plant_sim.params import CALIBRATION_ENV, active_calibration
+    from agb_plant_sim.calibration import CALIBRATION_ENV, active_calibration
     old = os.environ.get(CALIBRATION_ENV)
     os.environ[CALIBRATION_ENV] = calibration
     try:

@@ -325,7 +325,7 @@ def controllers() -> dict:
     from agb_controller.root_locus import pd_matrix, pid_discrete_matrix, first_modes
     from agb_plant_sim.params import load
 
-    cp = load("controller")
+    cp = load("agb_controller:controller")
     ts = cp.float("sample_time")
     pids = {"pid": _pid_gains(cp, "pid"), "pid_retuned": _pid_gains(cp, "pid_retuned")}
     pid = pids["pid"]
@@ -402,7 +402,7 @@ def controllers() -> dict:
     curves["fig6"] = {"f": f, **{k: np.stack([np.abs(h[:, 0, 0]), np.abs(h[:, 1, 1])]) for k, h in H.items()}}
     # J3: 7 bar, 2 krpm, P sweep on the horizontal FRF (J3 sign: + softens; agb sign = -J3)
     from agb_plant_sim.params import load as _load
-    pp7 = _load("plant", ["fe_linear.bearing_overrides=['injection.supply_pressure=7.0e5']"])
+    pp7 = _load("agb_plant_sim:plant", ["fe_linear.bearing_overrides=['injection.supply_pressure=7.0e5']"])
     cut = cp.float("p.cutoff")
     f3 = np.linspace(30.0, 300.0, 541)
     fm3 = full_model(2000.0, pp7)
@@ -445,7 +445,7 @@ def closed_loop_time() -> dict:
     from agb_plant_sim.params import load
     from agb_plant_sim.plant import PlantSimulation
 
-    pp = load("plant")
+    pp = load("agb_plant_sim:plant")
     q, curves = {}, {}
     amp = {}
     modes = ("off", "pid", "lqr", "pid_retuned")
@@ -502,7 +502,7 @@ def valve_fig29() -> dict:
     loop and with the local PD loop."""
     from agb_plant_sim.params import load
     from agb_plant_sim.piezo_valve import ValveParams, hysteresis_width, staircase_response
-    vp = load("valve")
+    vp = load("agb_plant_sim:valve")
     prm = ValveParams.from_params(vp)
     step, dwell = vp.float("staircase.step_v"), vp.float("staircase.dwell")
     out = {}

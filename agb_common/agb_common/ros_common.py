@@ -1,0 +1,266 @@
+"""Small helpers shared by the agb nodes (needs rclpy; the cores do not).
+
+* QoS profiles of every agb topic (:mod:`agb_common.qos`, re-exported);
+* :class:`Spec` / :func:`declare_params`: typed ROS parameters with ranges,
+  validated at start-up (a bad value is a :class:`ParamError`: one line and
+  exit status 2 through :func:`run_node`) and at run time (an on-set callback
+  that validates, applies, or refuses with a reason);
+* :func:`run_node`: the ``main()`` of every node: init, spin until shutdown
+  or until the node says it is done, clean up on SIGINT/SIGTERM;
+* :func:`stamp`, :func:`message_type`, :func:`load_node_params`.
+
+The QoS profiles are in :mod:`agb_common.qos` (re-exported here).
+"""
+from __future__ import annotations
+
+import importlib
+import math
+import sys
+from dataclasses import dataclass
+from typing import Any
+from collections.abc import Callable, Iterable
+
+import rclpy
+from builtin_interfaces.msg import Time
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+
+from agb_common.params import ParamError, Params, load
+from agb_common.qos import (COMMAND_PUB, COMMAND_SUB, EVENT_PUB, EVENT_SUB, STATE_PUB, STATE_SUB, STREAM_DEPTH,
+                            STREAM_PUB, STREAM_SUB)
+
+__all__ = ["run_node", "make_executor", "stamp", "message_type", "load_node_params", "Spec", "declare_params",
+           "STREAM_DEPTH", "STREAM_PUB", "STREAM_SUB", "COMMAND_PUB", "COMMAND_SUB",
+           "STATE_PUB", "STATE_SUB", "EVENT_PUB", "EVENT_SUB"]
+
+
+def stamp(t: float) -> Time:
+    sec = int(t // 1)
+    return Time(sec=sec, nanosec=min(int(round((t - sec) * 1e9)), 999_999_999))
+
+
+def message_type(name: str) -> Any:
+    """``"agb_msgs/msg/DiscDisplacement"`` -> the class (no rosidl_runtime_py in the wheels)."""
+    pkg, kind, cls = name.split("/")
+    return getattr(importlib.import_module(f"{pkg}.{kind}"), cls)
+
+
+# ---------------------------------------------------------------------------
+# parameters
+# ---------------------------------------------------------------------------
+@dataclass
+class Spec:
+    """One ROS parameter of a node: name, default (its type is the parameter's
+    type), description with units, and what values are valid.
+
+    ``lo``/``hi`` bound numbers (inclusive; ``lo_open`` makes the lower bound
+    exclusive, e.g. a positive duration), ``choices`` lists the valid strings,
+    ``runtime`` names a method of the node that applies a change while it runs
+    (it may raise ValueError to refuse it); without one the parameter is fixed
+    after start-up and a change is refused with the reason.
+    """
+    name: str
+    default: Any
+    description: str
+    lo: float | None = None
+    hi: float | None = None
+    lo_open: bool = False
+    choices: tuple[str, ...] | None = None
+    runtime: str | None = None
+
+    @property
+    def kind(self) -> str:
+        d = self.default
+        if isinstance(d, bool):
+            return "bool"
+        if isinstance(d, int):
+            return "int"
+        if isinstance(d, float):
+            return "float"
+        if isinstance(d, str):
+            return "str"
+        if isinstance(d, list):
+            return "str[]"
+        raise TypeError(f"unsupported parameter default {d!r}")
+
+    def check(self, value: Any) -> Any:
+        """The value converted to this parameter's type, or ValueError with a
+        one-line reason (without the parameter's name)."""
+        k = self.kind
+        if k == "bool":
+            if not isinstance(value, bool):
+                raise ValueError(f"expected true or false, got {value!r}")
+            return value
+        if k in ("int", "float"):
+            if isinstance(value, bool) or not isinstance(value, (int, float)):
+                raise ValueError(f"expected {'an integer' if k == 'int' else 'a number'}, got {value!r}")
+            if k == "int" and not isinstance(value, int):
+                raise ValueError(f"expected an integer, got {value!r}")
+            v = int(value) if k == "int" else float(value)
+            if not math.isfinite(v):
+                raise ValueError(f"must be finite, got {v}")
+            if self.lo is not None and (v <= self.lo if self.lo_open else v < self.lo):
+                raise ValueError(f"must be {'>' if self.lo_open else '>='} {self.lo:g}, got {v:g}")
+            if self.hi is not None and v > self.hi:
+                raise ValueError(f"must be <= {self.hi:g}, got {v:g}")
+            return v
+        if k == "str":
+            if not isinstance(value, str):
+                raise ValueError(f"expected a string, got {value!r}")
+            if self.choices is not None and value not in self.choices:
+                raise ValueError(f"must be one of {', '.join(self.choices)}; got {value!r}")
+            return value
+        if not isinstance(value, (list, tuple)) or not all(isinstance(s, str) for s in value):
+            raise ValueError(f"expected a list of strings, got {value!r}")
+        out = [s for s in value if s.strip()]
+        if self.choices is not None:
+            bad = [s for s in out if s not in self.choices]
+            if bad:
+                raise ValueError(f"entries must be among {', '.join(self.choices)}; got {bad}")
+        return out
+
+    def descriptor(self) -> Any:
+        from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
+        text = []
+        if self.lo is not None or self.hi is not None:
+            text.append(f"{'(' if self.lo_open else '['}{'-inf' if self.lo is None else f'{self.lo:g}'}, "
+                        f"{'inf' if self.hi is None else f'{self.hi:g}'}]")
+        if self.choices:
+            text.append("one of " + ", ".join(self.choices))
+        if self.runtime is None:
+            text.append("fixed after start-up")
+        d = ParameterDescriptor(name=self.name, description=self.description,
+                                additional_constraints="; ".join(text))
+        if self.kind == "float" and self.lo is not None and self.hi is not None:
+            d.floating_point_range = [FloatingPointRange(from_value=float(self.lo), to_value=float(self.hi))]
+        if self.kind == "int" and self.lo is not None and self.hi is not None:
+            d.integer_range = [IntegerRange(from_value=int(self.lo), to_value=int(self.hi))]
+        return d
+
+
+def declare_params(node: Any, specs: Iterable[Spec]) -> dict[str, Any]:
+    """Declare ``specs`` on ``node`` (values from the node's overrides, e.g.
+    ``--ros-args -p name:=value``, else the defaults), validated; returns
+    ``{name: value}``. A bad value raises :class:`ParamError` naming the
+    parameter (one line). Then installs the on-set callback: a change of a
+    parameter with a ``runtime`` method is validated and applied by it (or
+    refused with its reason), any other change is refused."""
+    specs = list(specs)
+    overrides = getattr(node, "_parameter_overrides", {})
+    values = {}
+    where = f"node {node.get_fully_qualified_name()}"
+    for s in specs:
+        raw = overrides[s.name].value if s.name in overrides else s.default
+        try:
+            v = s.check(raw)
+        except ValueError as exc:
+            raise ParamError(where, f"parameter {s.name}", str(exc)) from None
+        stored = v if s.kind != "str[]" else (list(v) or [""])   # rclpy cannot infer the type of []
+        node.declare_parameter(s.name, stored, s.descriptor(), ignore_override=True)
+        values[s.name] = v
+    by_name = {s.name: s for s in specs}
+
+    def on_set(params: list[Any]) -> Any:
+        from rcl_interfaces.msg import SetParametersResult
+        staged = []
+        for p in params:
+            s = by_name.get(p.name)
+            if s is None:
+                continue                      # not ours (use_sim_time, ...)
+            try:
+                v = s.check(p.value)
+            except ValueError as exc:
+                return SetParametersResult(successful=False, reason=f"{p.name}: {exc}")
+            if s.runtime is None:
+                if v == values[s.name]:
+                    continue
+                return SetParametersResult(successful=False,
+                                           reason=f"{p.name} is fixed after start-up (restart the node to change it)")
+            staged.append((s, v))
+        for s, v in staged:
+            assert s.runtime is not None          # fixed ones were refused above
+            try:
+                getattr(node, s.runtime)(v)
+            except ValueError as exc:
+                return SetParametersResult(successful=False, reason=f"{s.name}: {exc}")
+            values[s.name] = v
+        return SetParametersResult(successful=True)
+
+    node.add_on_set_parameters_callback(on_set)
+    return values
+
+
+def load_node_params(node: Any, default_file: str) -> Params:
+    """Declare ``params_file`` and ``overrides`` on ``node`` and load the file."""
+    v = declare_params(node, [
+        Spec("params_file", default_file, "parameter file: a short name (config/<name>.yaml) or a path"),
+        Spec("overrides", [""], "KEY=VALUE overrides of the parameter file")])
+    return load(v["params_file"], v["overrides"])
+
+
+# ---------------------------------------------------------------------------
+# main()
+# ---------------------------------------------------------------------------
+def _one_line(exc: BaseException) -> str:
+    text = " ".join(str(exc).split())
+    return text[:400] + ("..." if len(text) > 400 else "")
+
+
+def make_executor(context: Any) -> Any:
+    """The events executor (about 10x faster round trips than the
+    single-threaded one here, ROS_ENV.md) unless ``AGB_EXECUTOR=single``."""
+    import os
+    if os.environ.get("AGB_EXECUTOR", "events") == "events":
+        try:
+            from rclpy.experimental import EventsExecutor
+            return EventsExecutor(context=context)
+        except ImportError:  # pragma: no cover - older rclpy
+            pass
+    return SingleThreadedExecutor(context=context)
+
+
+def run_node(factory: Callable[[], Any], args: list[str] | None = None,
+             user_errors: tuple[type[BaseException], ...] = ()) -> int:
+    """Create the node from ``factory()`` after ``rclpy.init`` and spin it.
+
+    Returns 0 on a normal stop (Ctrl-C, SIGTERM, or ``node.done`` set), 2
+    with a one-line message when a parameter (or the file, or the command
+    line) is bad, or the factory raises one of ``user_errors``.
+    """
+    from rclpy._rclpy_pybind11 import RCLError
+    try:
+        rclpy.init(args=args if args is not None else sys.argv)
+    except RCLError as exc:                 # e.g. -p name:=<malformed YAML>
+        print(f"error: bad ROS command line: {_one_line(exc)}", file=sys.stderr)
+        return 2
+    bad_input: tuple[type[BaseException], ...] = (ParamError, *user_errors)
+    node = None
+    try:
+        try:
+            node = factory()
+        except bad_input as exc:
+            print(f"error: {_one_line(exc)}", file=sys.stderr)
+            return 2
+        except RCLError as exc:
+            print(f"error: {_one_line(exc)}", file=sys.stderr)
+            return 2
+        executor = make_executor(None)
+        executor.add_node(node)
+        while rclpy.ok() and not getattr(node, "done", False):
+            try:
+                executor.spin_once(timeout_sec=0.1)
+            except Exception:
+                if rclpy.ok():
+                    raise
+                # SIGINT/SIGTERM shut the context down while a callback was
+                # publishing: that is the normal way to stop
+                break
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        if node is not None:
+            close = getattr(node, "close", None)
+            if close is not None:
+                close()
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return 0

@@ -1,0 +1,1 @@
+../colcon_setup.py
