@@ -115,17 +115,36 @@ def test_plant_at_rest_stays_at_the_static_equilibrium(production_plant):
     assert np.abs(pl.disc()).max() < 1e-12 and np.abs(pl.film_force()).max() < 1e-4
 
 
+def test_calibrated_housing_support_carries_the_film_reaction(production_plant):
+    """The calibration in force (calibration.yaml `fitted`) puts the gas bearing's
+    housing on springs: the plant carries its two DOFs, the film acts in the gap
+    journal - housing, and at rest the housing sits W / kX down (+X) under the
+    film's reaction, the weight share W, with the film gap at the static solver's
+    equilibrium (rotor/bearing_support.py statics)."""
+    pl = production_plant
+    pl.reset(0.0)
+    hs = pl.model.housing_dofs("gas")
+    assert hs is not None and pl.model.ndof == 74
+    sup = pl.model.supports[0]
+    qh = pl.z[hs.start:hs.stop]
+    assert qh[0] == pytest.approx(pl.weight_share / sup.k[0], rel=1e-9) and abs(qh[1]) < 1e-15
+    g = pl.model.meta["gas_bearing_node"]
+    e_eq = pl.equilibrium(0.0)
+    assert np.allclose(pl.z[[4 * g, 4 * g + 1]] - qh, e_eq, rtol=0, atol=1e-15)
+    assert np.allclose(pl.journal(), e_eq, rtol=0, atol=1e-15)
+
+
 def test_rest_from_a_displaced_start_settles_at_the_equilibrium(production_plant):
-    """0 rpm, the journal released 5.8 um from the static solver's equilibrium with
-    the rotor in the matching static shape: after 0.3 s (> 8 decay times of the
-    first mode) it sits at the equilibrium within 0.1 um, and every step the film's
+    """0 rpm, calibrated rig (flexible housing support), the journal released 5.8 um
+    from the static solver's equilibrium with the rotor in the matching static shape: after 0.16 s (~9 decay times of
+    the slowest mode, 17 ms with the housing's damping) it sits at the equilibrium within 0.1 um (measured 1e-9 m), and every step the film's
     mass balance, injected - edge outflow - d(film mass)/dt, closes to 1e-6 of the
     injected flow (the Newton tolerance summed over the cells)."""
     pl = production_plant
     e_eq = pl.equilibrium(0.0)
     pl.reset(0.0, e=e_eq + np.array([5e-6, 3e-6]))
     worst = 0.0
-    for _ in range(1500):
+    for _ in range(800):
         pl.step_effective(np.full(4, pl.bias), np.zeros(2), 0.0)
         b = pl.balance
         worst = max(worst, abs(b["residual"]) / b["injected"])
@@ -133,6 +152,111 @@ def test_rest_from_a_displaced_start_settles_at_the_equilibrium(production_plant
     assert np.hypot(*(pl.journal() - e_eq)) < 1e-7
     assert worst < 1e-6
     assert pl.statistics()["film_substeps"] == 0
+
+
+# ------------------------------------------------------ small-amplitude limit
+LIMIT_RPM = (3000.0, 7500.0, 11000.0)     # below, at (first critical speeds 7,000-8,000 rpm) and above the criticals
+
+
+@pytest.fixture(scope="module")
+def linear_plant():
+    from agb_plant_sim.fe_plant import FELinearPlant
+    p = load("plant", ["fe_linear.valves=false"])
+    return FELinearPlant(p, p.float("step.dt"))
+
+
+def _one_x(y, k, th):
+    """Complex amplitude Y of y_k = Re(Y e^{i th k}) + const (least squares)."""
+    A = np.stack([np.cos(th * k), np.sin(th * k), np.ones(len(k))], axis=1)
+    c = np.linalg.lstsq(A, y, rcond=None)[0]
+    return c[0] - 1j * c[1]
+
+
+def _periodic(Ad, Ed, F, th):
+    """Periodic solution Z of z_{k+1} = Ad z_k + Ed Re(F e^{i th k}): z_k = Re(Z e^{i th k})."""
+    return np.linalg.solve(np.exp(1j * th) * np.eye(len(Ad)) - Ad, Ed @ F)
+
+
+def _nonlinear_response(pl, rpm, f_hz, F, z_start, n=400, tail=200):
+    """Disc 1X amplitude (2,) of the nonlinear plant at ``rpm`` under the rotating disc force
+    Re(F e^{i w t}) held per sample, started from ``z_start`` (a linear periodic state)."""
+    om, th = rpm_to_rad(rpm), 2 * np.pi * f_hz * pl.dt
+    pl.reset(om, dz=z_start.real.copy())
+    u, y = np.full(4, pl.bias), np.empty((n, 2))
+    for k in range(n):
+        pl.step_effective(u, (F * np.exp(1j * th * k)).real, om)
+        y[k] = pl.disc()
+    k = np.arange(1, n + 1)[-tail:]
+    return np.array([_one_x(y[-tail:, j], k, th) for j in range(2)])
+
+
+def _grid_index(lin, rpm):
+    i = int(np.argmin(abs(lin.speeds_rpm - rpm)))
+    assert lin.speeds_rpm[i] == rpm             # grid speeds: no blending difference between the two plants
+    return i
+
+
+@pytest.mark.parametrize("rpm", LIMIT_RPM)
+def test_small_unbalance_response_equals_fe_linear(production_plant, linear_plant, rpm):
+    """Small-amplitude limit, calibrated rig: a 3 mg mm unbalance (1/1000 of plant.yaml's, disc
+    orbit 0.3-18 nm) gives the same 1X disc response as fe_linear within 1 % (measured 0.04-0.1 %);
+    the 1X whirl is synchronous, where fe_linear's coefficients are exact."""
+    pl, lin = production_plant, linear_plant
+    om = rpm_to_rad(rpm)
+    i, th = _grid_index(lin, rpm), om * pl.dt
+    F = 3e-9 * om ** 2 * np.array([1.0, -1.0j])              # me w^2 (cos, sin) of the encoder angle
+    Z = _periodic(lin.Ad[i], lin.Ed[i][:, 2:4], F, th)
+    Y_lin = Z[lin.i_disc]
+    Y_nl = _nonlinear_response(pl, rpm, rpm / 60, F, Z)
+    assert np.abs(Y_nl - Y_lin).max() / np.abs(Y_lin).max() < 0.01
+
+
+def _asynchronous_reference(pl, rpm, f_hz, F):
+    """Periodic state of the linear FE model whose film has Lund's K, D at the excitation
+    frequency (not at the spin speed, as fe_linear), ZOH at Ts."""
+    from agb_plant_sim.discretize import zoh
+    from agb_plant_sim.rotor.rig import state_space
+    om, w = rpm_to_rad(rpm), 2 * np.pi * f_hz
+    e = pl.equilibrium(om)
+    c = pl.gb.coefficients(e[0], e[1], om, voltages=np.full(4, pl.bias), whirl=w)
+    A = state_space(pl.model, om, c.K, c.D)[0]
+    n = pl.model.ndof
+    E = np.zeros((2 * n, 2))
+    E[n:] = pl.model.Minv[:, pl.rotor.disc]
+    Ad, Ed = zoh(A, E, pl.dt)
+    return _periodic(Ad, Ed, F, w * pl.dt)
+
+
+@pytest.mark.parametrize("rpm", LIMIT_RPM)
+def test_disc_force_frf_equals_the_linear_model_at_the_whirl_frequency(production_plant, rpm):
+    """FRF to a 0.05 N forward-rotating disc force at 60, 130 (first modes) and 300 Hz: the
+    nonlinear plant equals the linear FE model with the film's K, D taken at the
+    excitation frequency within 1 % (measured <= 0.11 %, the squeeze term's BDF3
+    truncation near the modes)."""
+    pl = production_plant
+    for f_hz in (60.0, 130.0, 300.0):
+        F = 0.05 * np.array([1.0, -1.0j])
+        Z = _asynchronous_reference(pl, rpm, f_hz, F)
+        Y_ref = Z[pl.rotor.disc]
+        Y_nl = _nonlinear_response(pl, rpm, f_hz, F, Z)
+        assert np.abs(Y_nl - Y_ref).max() / np.abs(Y_ref).max() < 0.01, f_hz
+
+
+@pytest.mark.parametrize("rpm", LIMIT_RPM)
+@pytest.mark.xfail(strict=True, reason=(
+    "fe_linear takes the film's K, D at the SYNCHRONOUS whirl (omega = Omega, thesis sec. 3.1); the transient film "
+    "responds with K(w) + i w D(w) at the excitation frequency w. At the first modes (130 Hz) fe_linear's FRF to a "
+    "disc force differs from the nonlinear plant's (= the linear model at w, previous test) by 14 % at 3,000 rpm, "
+    "1.5 % at 7,500 rpm and 22 % at 11,000 rpm: fe_linear's synchronous approximation, not an error of fe_nonlinear "
+    "(at 300 Hz, off the modes, the two agree within 0.2 %)"))
+def test_disc_force_frf_at_the_first_modes_equals_fe_linear(production_plant, linear_plant, rpm):
+    """FRF to a 0.05 N rotating disc force at 130 Hz (the first system modes, J2): nonlinear vs fe_linear within 1 %."""
+    pl, lin = production_plant, linear_plant
+    f_hz, F = 130.0, 0.05 * np.array([1.0, -1.0j])
+    i = _grid_index(lin, rpm)
+    Y_lin = _periodic(lin.Ad[i], lin.Ed[i][:, 2:4], F, 2 * np.pi * f_hz * pl.dt)[lin.i_disc]
+    Y_nl = _nonlinear_response(pl, rpm, f_hz, F, _asynchronous_reference(pl, rpm, f_hz, F))
+    assert np.abs(Y_nl - Y_lin).max() / np.abs(Y_lin).max() < 0.01
 
 
 # ------------------------------------------------------------------- touchdown

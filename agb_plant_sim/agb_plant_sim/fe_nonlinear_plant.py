@@ -1,6 +1,8 @@
 """The rig as simulated by ``plant_node`` with ``model: fe_nonlinear``.
 
-The finite-element rotor (``rotor/``, 144 states) coupled to the gas film
+The finite-element rotor (``rotor/``, 144 states; 148 with the flexible
+housing support of the calibration in force, the film and the contact then
+acting in the gap journal - housing) coupled to the gas film
 solved as the TRANSIENT modified Reynolds equation (``bearing/transient.py``:
 the static solver's finite volumes, orifices and Cd(e, u) with the squeeze
 term, BDF2 in time) and to the touchdown model (``contact.py``: sleeve
@@ -54,8 +56,10 @@ def film_bearing_params(s: Params) -> Params:
 
 def static_shape(model, e_journal, f_journal) -> np.ndarray:
     """Static displacement q (ndof,) of the rotor under gravity and the film force
-    ``f_journal`` [N] with the journal held at ``e_journal`` [m] (the rotor pivots
-    freely about the ball bearing, so the journal position closes the statics)."""
+    ``f_journal`` [N] with the film gap held at ``e_journal`` [m] (the rotor pivots
+    freely about the ball bearing, so the journal position closes the statics).
+    With a flexible housing support the housing carries the film's reaction
+    ``-f_journal`` on its springs and the journal sits at housing + ``e_journal``."""
     from agb_plant_sim.rotor.rig import gravity_force, with_gas_bearing
 
     g = model.meta["gas_bearing_node"]
@@ -64,10 +68,18 @@ def static_shape(model, e_journal, f_journal) -> np.ndarray:
     f = gravity_force(model)
     j = np.array([4 * g, 4 * g + 1])
     f[j] += f_journal
-    free = np.setdiff1d(np.arange(model.ndof), j)
     q = np.zeros(model.ndof)
-    q[j] = e_journal
-    q[free] = np.linalg.solve(K[np.ix_(free, free)], f[free] - K[np.ix_(free, j)] @ q[j])
+    fixed = j
+    hs = model.housing_dofs("gas")
+    if hs is not None:                       # housing on its support under the film's reaction
+        h = np.arange(hs.start, hs.stop)
+        q[h] = np.linalg.solve(K[np.ix_(h, h)], -np.asarray(f_journal, float))
+        fixed = np.concatenate([j, h])
+        q[j] = np.asarray(e_journal, float) + q[h]
+    else:
+        q[j] = e_journal
+    free = np.setdiff1d(np.arange(model.ndof), fixed)
+    q[free] = np.linalg.solve(K[np.ix_(free, free)], f[free] - K[np.ix_(free, fixed)] @ q[fixed])
     return q
 
 
@@ -92,10 +104,9 @@ class FENonlinearPlant:
         rp = load("rotor", s.strings("rotor_overrides"))
         bp = film_bearing_params(s)
         self.model = model = build_rig(rp)
-        if model.supports:
+        if any(sp.bearing != "gas" for sp in model.supports):
             raise ParamError(p.source, "fe_nonlinear.rotor_overrides",
-                             "the transient-film plant models the gas bearing's housing as rigid; keep "
-                             "gas_bearing.support.enabled=false (the flexible support is fe_linear's)")
+                             "only the gas bearing's housing may have a flexible support in this plant")
         self.speeds_rpm = np.linspace(0.0, s.float("max_rpm", positive=True), s.int("speed_points", lo=2))
         self.weight_share = gas_bearing_static_load(model)
         self.load = np.array([self.weight_share, 0.0])
@@ -153,8 +164,11 @@ class FENonlinearPlant:
         return dict(self.stats, **self.stepper.stats)
 
     def _journal_mass(self) -> float:
-        """Effective mass at the journal of the rigid rotor pivoting about the ball
-        bearing (phi^T M phi, phi the unit journal translation of that rigid motion) [kg]."""
+        """Effective mass of the journal-sleeve impact [kg]: the rigid rotor pivoting
+        about the ball bearing at the journal (phi^T M phi, phi the unit journal
+        translation of that rigid motion), in series with the housing mass if the
+        housing is flexibly supported (its support, 1e-3 of the contact stiffness,
+        is negligible during an impact: two free masses, reduced mass m_j m_h / (m_j + m_h))."""
         m = self.model
         g, b = m.meta["gas_bearing_node"], m.meta["ball_bearing_node"]
         zg, zb = m.z[g], m.z[b]
@@ -162,7 +176,9 @@ class FENonlinearPlant:
         for k in range(m.n_nodes):
             phi[4 * k] = (zb - m.z[k]) / (zb - zg)
             phi[4 * k + 3] = -1.0 / (zb - zg)            # theta_y = dx/dz
-        return float(phi @ m.M @ phi)
+        mj = float(phi @ m.M @ phi)
+        sup = [sp for sp in m.supports if sp.bearing == "gas"]
+        return mj if not sup else mj * sup[0].mass / (mj + sup[0].mass)
 
     # ------------------------------------------------------------------ state
     def equilibrium(self, omega: float) -> np.ndarray:
@@ -193,7 +209,7 @@ class FENonlinearPlant:
         q0 = None
         if dz.any():
             q0 = static_shape(self.model, e, -self.load)
-            e = e + dz[self.rotor.journal[:2]]
+            e = e + self.rotor.gap[:2] @ dz
         ef, _ = self.film.film_position(e)
         st = self.gb.static(float(ef[0]), float(ef[1]), omega, voltages=self.u_eff, warm=False)
         P = st.state.P.ravel().copy()
@@ -247,17 +263,17 @@ class FENonlinearPlant:
         z0, f0 = self.z, self.f0
         lam = self.gb.bearing_number(self.omega)
         fdisc = self._fd
-        jr = rot.journal
-        contact = staggered or math.hypot(z0[jr[0]], z0[jr[1]]) >= self.contact.radius
+        ev0 = rot.gap_of(z0)
+        contact = staggered or math.hypot(ev0[0], ev0[1]) >= self.contact.radius
         if not contact:
             Ad, Bj, Bd, bg, B1 = rot.full.blended(i, w)
             L = rot.film_part(i, w)
             # remainder g = f + L [e, e'] first-order held: z1 = az + B1 g1, g1 = f1 + L ev1
-            g0 = f0 + L @ z0[jr]
+            g0 = f0 + L @ ev0
             az = Ad @ z0 + (Bj - B1) @ g0 + Bd @ fdisc + bg
-            CB = B1[jr]
+            CB = rot.gap @ B1
             G = np.linalg.inv(np.eye(4) - CB @ L)
-            Ga, GCB = G @ az[jr], G @ CB
+            Ga, GCB = G @ rot.gap_of(az), G @ CB
             S, ae = GCB[:2], Ga[:2]
             P, ev, _ = self._solve(h, lambda f1: (ae + S @ f1, S, None), lam)
             f1 = film.dF_dP @ (P - 1.0)
@@ -272,7 +288,7 @@ class FENonlinearPlant:
             fixed = np.zeros((2, 2))
             for _ in range(8):
                 z1, diag = self._contact_pass(cm, z0, f0, f1, fdisc)
-                e1 = z1[jr[:2]]
+                e1 = rot.gap_of(z1)[:2]
                 P, ev, _ = self._solve(h, lambda f: (e1, fixed, None), lam)
                 f_new = film.dF_dP @ (P - 1.0)
                 done = np.abs(f_new - f1).max() < self.coupling_tol
@@ -310,7 +326,7 @@ class FENonlinearPlant:
             was = touching
         z1 = (cm["Ad"] @ z0 + cm["Q0"] @ f0 + cm["Q1"] @ f1 + cm["Qd"] @ fdisc + cm["qg"]
               + np.einsum("kmi,ki->m", cm["R"][::-1], cs))
-        e1 = z1[self.rotor.journal[:2]]
+        e1 = self.rotor.gap_of(z1)[:2]
         pen = max(0.0, math.hypot(e1[0], e1[1]) - self.contact.radius)
         return z1, dict(contact=was, normal=Nf, friction=fr, penetration=pen, peak=peak, events=events,
                         force=cs[-1].copy())
@@ -324,8 +340,9 @@ class FENonlinearPlant:
     def _touches(self, z0, z1) -> bool:
         """Could the journal have reached the sleeve during the sample? (cubic
         Hermite path between the two ends, checked at quarter points)."""
-        jr, h, c = self.rotor.journal, self.dt, self.contact.radius
-        p0, v0, p1, v1 = z0[jr[:2]], z0[jr[2:]], z1[jr[:2]], z1[jr[2:]]
+        h, c = self.dt, self.contact.radius
+        g0, g1 = self.rotor.gap_of(z0), self.rotor.gap_of(z1)
+        p0, v0, p1, v1 = g0[:2], g0[2:], g1[:2], g1[2:]
         for s in (0.25, 0.5, 0.75, 1.0):
             h00, h10 = 2 * s ** 3 - 3 * s ** 2 + 1, s ** 3 - 2 * s ** 2 + s
             h01, h11 = -2 * s ** 3 + 3 * s ** 2, s ** 3 - s ** 2
@@ -385,8 +402,9 @@ class FENonlinearPlant:
         return self.z[self.rotor.disc] - ref
 
     def journal(self) -> np.ndarray:
-        """Journal displacement from the bearing centre [m]."""
-        return self.z[self.rotor.journal[:2]].copy()
+        """Journal displacement from the bearing centre [m] (the film gap: journal
+        minus housing when the housing is flexibly supported)."""
+        return self.rotor.gap_of(self.z)[:2].copy()
 
     def film_force(self) -> np.ndarray:
         """Film force on the journal minus its static value (the weight share) [N]."""

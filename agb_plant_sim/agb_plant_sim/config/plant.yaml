@@ -46,10 +46,10 @@ fe_nonlinear:
   max_rpm: 12000.0      # [rpm] top of the speed grid of the rotor propagator and static references (as fe_linear)
   speed_points: 25      # [-] 500 rpm grid: the rotor matrices (gyroscopics) are blended between points, as in fe_linear
   valves: true          # piezo hysteresis + local PD loop between command and film (as fe_linear)
-  rotor_overrides: ["gas_bearing.support.enabled=false"]   # KEY=VALUE overrides of rotor.yaml. The transient film acts
-                        #   journal-to-ground (fe_nonlinear_plant.py): it does not model the flexible housing support of the
-                        #   calibration in force (config/calibration.yaml `fitted`), so this plant keeps the housing RIGID (it
-                        #   refuses a flexible one) and differs from the calibrated fe_linear rig by that support
+  rotor_overrides: []   # KEY=VALUE overrides of rotor.yaml (as fe_linear). With the calibration in force (calibration.yaml
+                        #   `fitted`: gas_bearing.support, 1.5 kg housing on 8.64/6.24 MN/m, 1160 N s/m) the transient film
+                        #   and the contact act in the gap journal - housing, their reaction on the housing's two DOFs
+                        #   (rotor/propagator.py), as fe_linear's film; "gas_bearing.support.enabled=false" gives a rigid housing
   bearing_overrides: ["injection.supply_pressure=4.0e5"]   # J4's design point (4 bar, u0 = 5 V), as fe_linear
   valve_overrides: []
   film_grid: production # production (bearing.yaml grid, 96 x 24) | coarse (coarse_grid below)

@@ -27,6 +27,13 @@ exactly for inputs of known shape:
 The matrices are computed (``discretize.polynomial_hold``) on a speed grid and
 blended linearly in speed between grid points (exact at the grid speeds, as
 ``fe_plant.py``).
+
+Flexibly supported gas bearing (``rotor/bearing_support.py``, the calibration
+in force): the film and the contact act in the GAP between the journal and the
+housing, ``e = q_journal - q_housing`` (and its rate), with the force +f on the
+journal and its reaction -f on the housing's two DOFs (``model.bearing_input``),
+as in ``fe_plant.py``. All journal quantities here (``gap``, ``H``, ``M``...) are
+of that gap; for a rigid housing the gap is the journal's own displacement.
 """
 from __future__ import annotations
 
@@ -52,7 +59,7 @@ class StepMatrices:
         n = model.ndof
         gnode, dnode = model.meta["gas_bearing_node"], model.meta["sensor_node"]
         E = np.zeros((2 * n, 5))
-        E[n:, 0:2] = model.Minv[:, [4 * gnode, 4 * gnode + 1]]
+        E[n:, 0:2] = model.Minv @ model.bearing_input("gas", gnode)   # journal +f, housing -f
         E[n:, 2:4] = model.Minv[:, [4 * dnode, 4 * dnode + 1]]
         E[n:, 4] = model.Minv @ gravity_force(model)
         ns = len(speeds_rad)
@@ -87,11 +94,11 @@ class ContactSubsamples:
     held, contact force c_k held over sub-sample k at its end value), and the
     end state z_N = Ad z0 + Q0 f0 + Q1 f1 + Qd f_disc + qg + sum_k R_{N-k} c_k."""
 
-    def __init__(self, model, speeds_rad, dt, N, journal):
+    def __init__(self, model, speeds_rad, dt, N, gap):
         n = model.ndof
         gnode, dnode = model.meta["gas_bearing_node"], model.meta["sensor_node"]
         E = np.zeros((2 * n, 5))
-        E[n:, 0:2] = model.Minv[:, [4 * gnode, 4 * gnode + 1]]
+        E[n:, 0:2] = model.Minv @ model.bearing_input("gas", gnode)   # contact and film: journal +, housing -
         E[n:, 2:4] = model.Minv[:, [4 * dnode, 4 * dnode + 1]]
         E[n:, 4] = model.Minv @ gravity_force(model)
         bearings = with_gas_bearing(model, np.zeros((2, 2)), np.zeros((2, 2)))
@@ -102,8 +109,7 @@ class ContactSubsamples:
         for k, shp in names.items():
             setattr(self, k, np.empty((ns,) + shp))
         self._names = tuple(names)
-        C = np.zeros((4, m))
-        C[np.arange(4), journal] = 1.0
+        C = np.asarray(gap, float)                 # (4, m): film gap [e, e'] = journal - housing
         h = dt / N
         for i, om in enumerate(speeds_rad):
             A = model.state_matrix(float(om), None, bearings)
@@ -143,7 +149,8 @@ class RotorPropagator:
     """The rig's rotor with the linear film part ``K``, ``D`` (ns, 2, 2) discretised
     at ``dt`` on ``speeds_rpm``, and its contact sub-samples (``n_sub`` per
     sample, without the film part). ``journal`` indexes [x, y, x', y'] of the
-    gas-bearing node in z."""
+    gas-bearing node in z, ``housing`` those of its housing (None if rigid);
+    ``gap`` (4, n) maps z to the film gap [e, e'] = journal - housing."""
 
     def __init__(self, model, speeds_rpm, dt: float, n_sub: int, K, D):
         self.model = model
@@ -158,9 +165,21 @@ class RotorPropagator:
         g, d = model.meta["gas_bearing_node"], model.meta["sensor_node"]
         self.n = 2 * n
         self.journal = np.array([4 * g, 4 * g + 1, n + 4 * g, n + 4 * g + 1])
+        hs = model.housing_dofs("gas")
+        self.housing = None if hs is None else np.array([hs.start, hs.start + 1, n + hs.start, n + hs.start + 1])
+        self.gap = np.zeros((4, self.n))
+        self.gap[np.arange(4), self.journal] = 1.0
+        if self.housing is not None:
+            self.gap[np.arange(4), self.housing] = -1.0
         self.disc = np.array([4 * d, 4 * d + 1])
         self.full = StepMatrices(model, om, dt, K, D)
-        self.contact = ContactSubsamples(model, om, dt, self.n_sub, self.journal)
+        self.contact = ContactSubsamples(model, om, dt, self.n_sub, self.gap)
+
+    def gap_of(self, z) -> np.ndarray:
+        """Film gap [e, e'] (4,) of state ``z``: journal minus housing (the journal if rigid)."""
+        if self.housing is None:
+            return z[self.journal]
+        return z[self.journal] - z[self.housing]
 
     def film_part(self, i: int, w: float) -> np.ndarray:
         """L = [K, D] (2, 4) of the linear film part at the blended speed: f_lin = -L [e, e']."""
