@@ -35,11 +35,23 @@ from rclpy.node import Node
 from agb_controller.pid import MODES, build_controller
 from agb_msgs.msg import ControllerStatus, DiscDisplacement, PlantStatus, ValveCommand
 from agb_msgs.srv import SetControllerMode
+from agb_plant_sim.diagnostics import ERROR, WARN, Check, Diagnostics
 from agb_plant_sim.loop_link import LoopLink
 from agb_plant_sim.ros_common import (STATE_PUB, STATE_SUB, STREAM_PUB, STREAM_SUB, Spec, declare_params,
                                       load_node_params, run_node)
 
 _U32 = 2**32 - 1
+
+
+#: the controller's health on /diagnostics (diagnostics.py)
+DIAGNOSTICS = [
+    Check("rejected_measurements", WARN, "rejected measurements"),
+    Check("foreign_messages", WARN, "foreign messages"),
+    Check("refused_calls", WARN, "refused calls"),
+    Check("saturated", WARN, "output on the limit", kind="state"),
+    Check("watchdog_tripped", ERROR, "watchdog tripped: no valid measurement", kind="state"),
+    Check("actuator_lost", ERROR, "actuator lost: output held at the bias", kind="state"),
+]
 
 
 class ControllerNode(Node):
@@ -74,6 +86,15 @@ class ControllerNode(Node):
                              outputs=[(self.pub_cmd, ("valve", "plant"))])
         self.link.on_session = self._on_session
         self.create_timer(min(self.watchdog / 2, 0.05), self._on_timer)
+        self.diagnostics = Diagnostics(self, "controller", self.health, DIAGNOSTICS)
+
+    def health(self) -> dict:
+        """Counters and states reported on /diagnostics."""
+        return {"mode": self.mode, "step": max(self.last_step, 0), "measurements": self.count,
+                "rejected_measurements": self.rejected, "duplicate_measurements": self.duplicates,
+                "stale_measurements": self.stale, "foreign_messages": self.link.foreign,
+                "refused_calls": self.refused, "saturated": bool(any(self.ctrl.saturated)),
+                "watchdog_tripped": self.tripped, "actuator_lost": self.actuator_lost}
 
     # -- parameters and mode ---------------------------------------------------
     def _set_mode(self, mode: str) -> None:
@@ -93,6 +114,7 @@ class ControllerNode(Node):
             self.get_logger().info(f"controller mode {resp.previous_mode} -> {req.mode}")
         else:
             self.refused += 1
+            self.diagnostics.update()
         return resp
 
     # -- loop -------------------------------------------------------------------
@@ -125,6 +147,7 @@ class ControllerNode(Node):
         y = np.array([msg.x, msg.y])
         if not np.all(np.isfinite(y)):
             self.rejected += 1
+            self.diagnostics.update()
             self.get_logger().warning(f"rejected non-finite measurement {y}", throttle_duration_sec=1.0)
         elif self.actuator_lost:
             self.u = np.zeros(2)
@@ -134,6 +157,7 @@ class ControllerNode(Node):
             self.u = self.ctrl.update(self.reference - y)
             if self.ctrl.rejected + self.ctrl.resets != faults:
                 self.rejected += 1
+                self.diagnostics.update()
                 self.get_logger().warning(self.ctrl.last_fault, throttle_duration_sec=1.0)
             else:
                 self.last_seen = time.monotonic()
@@ -192,6 +216,7 @@ class ControllerNode(Node):
         if self.last_header is not None:
             st.header = self.last_header
         self.pub_status.publish(st)
+        self.diagnostics.update()
 
 
 def main(args=None) -> int:

@@ -63,6 +63,7 @@ from agb_msgs.srv import RunIdentification
 from agb_identification.config import IdentificationConfig
 from agb_identification.grey_box import IdentificationError
 from agb_identification.pipeline import identify_stream
+from agb_plant_sim.diagnostics import ERROR, WARN, Check, Diagnostics
 from agb_plant_sim.ros_common import STREAM_DEPTH, STREAM_SUB, load_node_params, run_node, stamp
 
 #: The reader profile of per-step data (ros_common.py: reliable, keep-all; the plant's
@@ -88,6 +89,16 @@ def _session(msg) -> int:
     """The run a sample belongs to (``tag.session``, 0 = untagged)."""
     tag = getattr(msg, "tag", None)
     return int(getattr(tag, "session", 0) or 0)
+
+
+#: the identifier's health on /diagnostics (agb_plant_sim/diagnostics.py)
+DIAGNOSTICS = [
+    Check("rejected_non_physical", WARN, "rejected non-physical samples"),
+    Check("rejected_step", WARN, "rejected samples with an impossible step"),
+    Check("rejected_foreign", WARN, "samples of another run"),
+    Check("lost", WARN, "samples lost in transit"),
+    Check("failures", ERROR, "identification failures"),
+]
 
 
 class IdentifierNode(Node):
@@ -123,6 +134,14 @@ class IdentifierNode(Node):
             self._subs[topic] = self.create_subscription(mtype, topic, partial(self._drain, topic, cb),
                                                          RECORD_QOS)
         self.create_service(RunIdentification, "run_identification", self._on_run)
+        self.diagnostics = Diagnostics(self, "identifier", self.health, DIAGNOSTICS)
+
+    def health(self) -> dict:
+        """Counters reported on /diagnostics."""
+        return {"buffered_steps": len(self.disp), "received": sum(self.received.values()),
+                "rejected_non_physical": self.rejected_by["non-physical"],
+                "rejected_step": self.rejected_by["step"], "rejected_foreign": self.rejected_by["foreign"],
+                "lost": sum(self.lost.values()), "restarts": self.restarts, "failures": self.failures}
 
     # -- recording -----------------------------------------------------------
     def _drain(self, topic, handler, msg) -> None:

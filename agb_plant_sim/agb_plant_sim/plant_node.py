@@ -58,6 +58,7 @@ from rosgraph_msgs.msg import Clock
 from agb_msgs.msg import (BearingState, DiscDisplacement, ImpactForce, PlantStatus, RotorSpeed, SpeedCommand,
                           ValveCommand, ValveState)
 from agb_msgs.srv import TriggerImpact
+from agb_plant_sim.diagnostics import ERROR, WARN, Check, Diagnostics
 from agb_plant_sim.loop_link import ROLES, LoopLink, new_id
 from agb_plant_sim.plant import PlantSimulation, valve_params
 from agb_plant_sim.ros_common import (COMMAND_SUB, EVENT_PUB, EVENT_SUB, STATE_PUB, STREAM_PUB, STREAM_SUB, Spec,
@@ -84,6 +85,20 @@ PARAMS = [
     Spec("tick", 0.001, "timer period of the free-run / degraded stepping [s]", lo=1e-4, hi=1.0),
     Spec("wait_for", [""], "roles that must be ready before step 0 (runup, recorder)", choices=ROLES),
     Spec("wait_for_speed", False, "do not step before the first speed command (a run-up's start)"),
+]
+
+
+#: the plant's health on /diagnostics (diagnostics.py): counters of its status, states of the loop
+DIAGNOSTICS = [
+    Check("rejected_inputs", WARN, "rejected loop inputs"),
+    Check("missed_inputs", WARN, "steps without their loop input"),
+    Check("foreign_messages", WARN, "foreign messages"),
+    Check("rejected_speed_commands", WARN, "refused speed commands"),
+    Check("rejected_impacts", WARN, "refused impacts"),
+    Check("overruns", WARN, "overruns (a tick's stepping took longer than the tick)"),
+    Check("degraded", WARN, "degraded: loop input lost, holding the last one", kind="state"),
+    Check("at_bias", ERROR, "loop input lost beyond input_hold: valves at the bias", kind="state"),
+    Check("touchdown", ERROR, "touchdown (displacement or journal limit reached)", kind="state"),
 ]
 
 
@@ -116,6 +131,7 @@ class PlantNode(Node):
         self.rejected_speed = 0
         self.rejected_impacts = 0
         self.refused_calls = 0
+        self.overruns = 0                          # ticks whose stepping took longer than the tick
         self.state = "waiting"
         self.holding = False
         self.at_bias = False
@@ -146,8 +162,19 @@ class PlantNode(Node):
                                       (self.pub_bearing, ()), (self.pub_force, ())],
                              session=new_id())
         self.link.on_paired = self._on_paired
+        self.tick = v["tick"]
         self.create_timer(v["tick"], self._on_tick)
+        self.diagnostics = Diagnostics(self, "plant", self.health, DIAGNOSTICS, hardware_id=self.sim.model_name)
         self._publish_status()
+
+    def health(self) -> dict:
+        """Counters and states reported on /diagnostics."""
+        return {"state": self.state, "step": self.sim.k, "rejected_inputs": self.rejected_commands,
+                "missed_inputs": self.missed_commands, "stale_inputs": self.stale_inputs,
+                "foreign_messages": self.link.foreign, "rejected_speed_commands": self.rejected_speed,
+                "rejected_impacts": self.rejected_impacts, "refused_calls": self.refused_calls,
+                "overruns": self.overruns, "degraded": self.state == "degraded", "at_bias": self.at_bias,
+                "touchdown": bool(self.sim.touchdown)}
 
     # -- runtime parameter changes ---------------------------------------------------
     def _set_timeout(self, v: float) -> None:
@@ -225,6 +252,7 @@ class PlantNode(Node):
         u = np.asarray(msg.effective_voltage, float)
         if not (np.all(np.isfinite(u)) and np.all(u >= 0.0) and np.all(u <= self.u_max)):
             self.rejected_commands += 1
+            self.diagnostics.update()
             self.get_logger().warning(f"rejected effective voltages {u} (not finite or outside [0, {self.u_max}] V; "
                                       f"{self.rejected_commands} so far); holding {self.u_eff}",
                                       throttle_duration_sec=1.0)
@@ -238,6 +266,7 @@ class PlantNode(Node):
         u = np.array([msg.ux, msg.uy])
         if not np.all(np.isfinite(u)):
             self.rejected_commands += 1
+            self.diagnostics.update()
             self.get_logger().warning(f"rejected non-finite valve command {u} "
                                       f"({self.rejected_commands} so far); holding {self.u}",
                                       throttle_duration_sec=1.0)
@@ -375,10 +404,11 @@ class PlantNode(Node):
             self._pending()
         if self.state == "waiting":
             self._try_start()
-        elif not self.lockstep:
-            self._advance(self.steps_per_tick, fresh=True)
-        elif self.state == "degraded":
-            self._advance(self.steps_per_tick)
+        elif not self.lockstep or self.state == "degraded":
+            t0 = time.monotonic()
+            self._advance(self.steps_per_tick, fresh=not self.lockstep)
+            if time.monotonic() - t0 > self.tick:
+                self.overruns += 1
         elif time.monotonic() - self._waiting_since > self.timeout:
             self.get_logger().warning(f"no loop input for step {self.sim.k} within {self.timeout} s: "
                                       f"degraded, holding the last input")
@@ -408,6 +438,9 @@ class PlantNode(Node):
                          refused_calls=min(self.refused_calls, _U32), tag=self.link.tag)
         st.header.stamp = stamp(self.sim.k * self.dt)
         self.pub_status.publish(st)
+        diag = getattr(self, "diagnostics", None)
+        if diag is not None:
+            diag.update()
 
     def _publish(self) -> None:
         m = self.sim.measurement()

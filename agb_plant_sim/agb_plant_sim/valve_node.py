@@ -33,11 +33,19 @@ from __future__ import annotations
 from rclpy.node import Node
 
 from agb_msgs.msg import ValveCommand, ValveState
+from agb_plant_sim.diagnostics import WARN, Check, Diagnostics
 from agb_plant_sim.loop_link import LoopLink
 from agb_plant_sim.piezo_valve import build_valves
 from agb_plant_sim.ros_common import STREAM_PUB, STREAM_SUB, load_node_params, run_node
 
 __all__ = ["ValveNode", "main"]
+
+#: the valve node's health on /diagnostics (diagnostics.py)
+DIAGNOSTICS = [
+    Check("rejected_commands", WARN, "rejected commands"),
+    Check("foreign_messages", WARN, "foreign messages"),
+    Check("saturated", WARN, "a stack on its voltage limit", kind="state"),
+]
 
 
 class ValveNode(Node):
@@ -57,6 +65,9 @@ class ValveNode(Node):
         self.last_step = -1
         self._last_out: ValveState | None = None
         self.create_timer(0.05, self._handshake)
+        self._rejected = 0
+        self._saturated = False
+        self.diagnostics = Diagnostics(self, "valves", self.health, DIAGNOSTICS)
         kind = self.params.str("kind")
         self.get_logger().info(
             f"valve node: {self.params.source}, {kind} valves"
@@ -82,6 +93,13 @@ class ValveNode(Node):
             w = link.outputs_ready()
             link.announce("waiting" if w else "ready", w)
 
+    def health(self) -> dict:
+        """Counters and states reported on /diagnostics."""
+        return {"step": max(self.last_step, 0), "commands": self.commands_received,
+                "rejected_commands": self._rejected, "duplicate_commands": self.duplicates,
+                "stale_commands": self.stale, "foreign_messages": self.link.foreign,
+                "saturated": self._saturated}
+
     @property
     def foreign(self) -> int:
         return self.link.foreign
@@ -101,7 +119,10 @@ class ValveNode(Node):
                                           f"{self.stale} stale so far)", throttle_duration_sec=1.0)
             return
         st = self.valves.step(msg.ux, msg.uy)
+        self._rejected = int(st.rejected_commands)
+        self._saturated = bool(any(st.saturated))
         if st.rejected:
+            self.diagnostics.update()
             self.get_logger().warning(
                 f"rejected non-finite valve command (ux={msg.ux}, uy={msg.uy}) at step "
                 f"{msg.step}; holding ux={st.ux:g}, uy={st.uy:g} "

@@ -12,17 +12,17 @@ rest a complete bag. Ctrl-C, SIGTERM and node destruction close the bag.
 
 Loss detection: every agb message with a ``step`` field is checked against
 the previous step of its topic (:class:`agb_tools.bag.StepTrack`). A gap is
-logged (throttled), counted, published once a second on ``/diagnostics``
+logged (throttled), counted, published on ``/diagnostics``
 (``diagnostic_msgs/DiagnosticArray``, status ``recorder``: received and lost
-per topic) and written into the bag's ``metadata.yaml`` (``custom_data``
+per topic; WARN while samples are being lost, agb_plant_sim/diagnostics.py) and written into the bag's ``metadata.yaml`` (``custom_data``
 ``agb.loop_checks``), where ``agb bag info`` shows it.
 """
 from __future__ import annotations
 
 
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rclpy.node import Node
 
+from agb_plant_sim.diagnostics import WARN, Check, Diagnostics
 from agb_plant_sim.params import ParamError
 from agb_plant_sim.ros_common import STREAM_SUB, Spec, declare_params, message_type, run_node
 from agb_tools.bag import BagError, BagWriter
@@ -80,8 +80,9 @@ class RecorderNode(Node):
         self._discover()
         self.create_timer(0.2, self._discover)
         self.create_timer(FLUSH_CHECK, self.writer.flush_if_due)
-        self._diag = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
-        self.create_timer(1.0, self._publish_status)
+        self.diagnostics = Diagnostics(self, "recorder", self.health,
+                                       [Check("lost", WARN, "samples lost in transit")],
+                                       hardware_id=str(self.writer.path))
         # start-up handshake (agb_plant_sim/loop_link.py): ready once every wanted
         # topic is subscribed, so a plant that waits for the recorder loses no step
         from agb_plant_sim.loop_link import LoopLink
@@ -109,6 +110,7 @@ class RecorderNode(Node):
                 tr = writer.tracks[topic]
                 log.warning(f"{topic}: step {tr.last} follows a gap; {tr.lost} samples lost so far",
                             throttle_duration_sec=1.0)
+                self.diagnostics.update()
         self._subs[topic] = self.create_subscription(message_type(msgtype), topic, cb, RECORD_QOS, raw=True)
 
     def _discover(self) -> None:
@@ -121,17 +123,12 @@ class RecorderNode(Node):
         return {t: {"received": n, "lost": self.writer.tracks[t].lost if t in self.writer.tracks else 0}
                 for t, n in self.writer.counts.items()}
 
-    def _publish_status(self) -> None:
+    def health(self) -> dict:
+        """Counters reported on /diagnostics: received and lost per topic, lost in all."""
         st = self.status()
-        lost = sum(v["lost"] for v in st.values())
-        s = DiagnosticStatus(level=DiagnosticStatus.WARN if lost else DiagnosticStatus.OK,
-                             name=f"{self.get_fully_qualified_name()}: recorder",
-                             message=f"{lost} samples lost" if lost else "recording, no loss",
-                             hardware_id=str(self.writer.path))
-        s.values = [KeyValue(key=f"{t} {k}", value=str(v)) for t, d in st.items() for k, v in d.items()]
-        msg = DiagnosticArray(status=[s])
-        msg.header.stamp = self.get_clock().now().to_msg()
-        self._diag.publish(msg)
+        out: dict = {"lost": sum(v["lost"] for v in st.values())}
+        out.update({f"{t} {k}": v for t, d in st.items() for k, v in d.items()})
+        return out
 
     def close(self) -> None:
         if not self.writer.closed:

@@ -22,6 +22,7 @@ import math
 from rclpy.node import Node
 
 from agb_msgs.msg import DiscDisplacement, RotorSpeed, SpeedCommand
+from agb_plant_sim.diagnostics import ERROR, WARN, Check, Diagnostics
 from agb_plant_sim.loop_link import LoopLink
 from agb_plant_sim.params import ParamError
 from agb_plant_sim.ros_common import COMMAND_PUB, STREAM_SUB, Spec, declare_params, run_node
@@ -36,6 +37,13 @@ PARAMS = [
     Spec("dwell", 0.1, "time at the start speed before the ramp [s]", lo=0.0, hi=1e4),
     Spec("hold", 0.05, "time at the end speed [s]", lo=0.0, hi=1e4),
     Spec("limit", 3.0e-5, "displacement limit for the touchdown count [m]", lo=0.0, lo_open=True, hi=1.0),
+]
+
+
+#: the run-up's health on /diagnostics (diagnostics.py)
+DIAGNOSTICS = [
+    Check("touchdown_samples", ERROR, "samples beyond the displacement limit (touchdown)"),
+    Check("foreign_messages", WARN, "foreign messages"),
 ]
 
 
@@ -69,6 +77,12 @@ class RunupNode(Node):
         self.link = LoopLink(self, "runup", upstream_role="plant", outputs=[(self.pub, ("plant",))])
         self.link.on_session = self._on_session
         self.create_timer(0.05, self._handshake)
+        self.diagnostics = Diagnostics(self, "runup", self.health, DIAGNOSTICS)
+
+    def health(self) -> dict:
+        """Counters and states reported on /diagnostics."""
+        return {"phase": self.phase, "done": self.done, "touchdown_samples": self.touchdowns,
+                "max_radius_m": self.max_radius, "foreign_messages": self.link.foreign}
 
     def _reset_profile(self) -> None:
         self.phase = "spinup"
@@ -105,6 +119,8 @@ class RunupNode(Node):
         self.max_radius = max(self.max_radius, r)
         if r > self.limit:
             self.touchdowns += 1
+            if self.touchdowns == 1:
+                self.diagnostics.update()
 
     def _on_speed(self, msg: RotorSpeed) -> None:
         if not self.link.accepts(msg.tag):
