@@ -154,7 +154,11 @@ def test_interrupted_runup_leaves_a_complete_bag(tmp_path):
     deadline = time.monotonic() + 120
     while not mcap.exists() and time.monotonic() < deadline and proc.poll() is None:
         time.sleep(0.05)
-    time.sleep(1.0)                                  # let it record a few thousand steps
+    # let it record a few thousand steps: wait on the bag's size, not on the clock (a loaded
+    # machine may take seconds to start stepping)
+    while (not mcap.exists() or mcap.stat().st_size < 300_000) and time.monotonic() < deadline \
+            and proc.poll() is None:
+        time.sleep(0.05)
     proc.send_signal(signal.SIGINT)
     out, err = proc.communicate(timeout=60)
     assert proc.returncode == 130, err
