@@ -80,7 +80,7 @@ def test_plant_reports_warn_when_degraded_and_error_at_the_bias(executor, ros_co
         Parameter("command_timeout", value=30.0), Parameter("input_hold", value=0.05)])
     ctrl = FakePeer(ros_context, "controller", upstream_role="plant", namespace="/dg")
     meas = ctrl.sub(DiscDisplacement, "displacement")
-    pub = ctrl.pub(ValveCommand, "valve_command")
+    _pub = ctrl.pub(ValveCommand, "valve_command")
     executor.add_node(plant)
     executor.add_node(ctrl.node)
     assert wait_paired(executor, (ctrl.link, plant.link), (plant.link, ctrl.link))
