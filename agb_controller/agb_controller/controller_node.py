@@ -6,8 +6,12 @@
   measurement with the same step index, and ``controller_status``
   (agb_msgs/ControllerStatus) every ``status_every`` measurements and
   whenever the watchdog trips or clears;
-* service ``set_mode`` (agb_msgs/SetControllerMode): off | p | pid | lqr; the
-  ROS parameter ``mode`` does the same (``ros2 param set``, ``set_parameters``).
+* service ``set_mode`` (agb_msgs/SetControllerMode): off | p | pid | lqr |
+  pid_retuned | lqr_scheduled; the ROS parameter ``mode`` does the same
+  (``ros2 param set``, ``set_parameters``). A switch is bumpless: the new
+  controller starts from the last command (``bumpless`` of pid.py / lqr.py);
+* subscribes ``speed`` (agb_msgs/RotorSpeed) of its plant: the measured speed
+  schedules ``lqr_scheduled`` (scheduled_lqr.py).
 
 A measurement of a new step updates the controller; one of the step already
 answered (a duplicate) is answered again with the same command, without a
@@ -33,7 +37,7 @@ import numpy as np
 from rclpy.node import Node
 
 from agb_controller.pid import MODES, build_controller
-from agb_msgs.msg import ControllerStatus, DiscDisplacement, PlantStatus, ValveCommand
+from agb_msgs.msg import ControllerStatus, DiscDisplacement, PlantStatus, RotorSpeed, ValveCommand
 from agb_msgs.srv import SetControllerMode
 from agb_plant_sim.loop_link import LoopLink
 from agb_plant_sim.ros_common import (STATE_PUB, STATE_SUB, STREAM_PUB, STREAM_SUB, Spec, declare_params,
@@ -49,6 +53,9 @@ class ControllerNode(Node):
         self.watchdog = self.params.float("watchdog", positive=True)
         self.reference = np.array(self.params.floats("reference", 2))
         self.mode = ""
+        self.u = np.zeros(2)
+        self.omega = float("nan")            # last measured speed [rad/s]
+        self.e_last = None                   # last error the controller was given
         v = declare_params(self, [
             Spec("mode", self.params.str("mode", choices=MODES), "controller mode (default: controller.yaml)",
                  choices=MODES, runtime="_set_mode"),
@@ -56,7 +63,6 @@ class ControllerNode(Node):
                  "watchdog changes)", lo=0, hi=10**6, runtime="_set_status_every")])
         self._set_mode(v["mode"])
         self.status_every = v["status_every"]
-        self.u = np.zeros(2)
         self.rejected = self.duplicates = self.stale = self.refused = 0
         self.count = 0
         self.last_step = -1
@@ -69,6 +75,7 @@ class ControllerNode(Node):
         self.pub_status = self.create_publisher(ControllerStatus, "controller_status", STATE_PUB)
         self.create_subscription(DiscDisplacement, "displacement", self._on_measurement, STREAM_SUB)
         self.create_subscription(PlantStatus, "plant_status", self._on_plant_status, STATE_SUB)
+        self.create_subscription(RotorSpeed, "speed", self._on_speed, STREAM_SUB)
         self.create_service(SetControllerMode, "set_mode", self._on_set_mode)
         self.link = LoopLink(self, "controller", upstream_role="plant",
                              outputs=[(self.pub_cmd, ("valve", "plant"))])
@@ -77,8 +84,19 @@ class ControllerNode(Node):
 
     # -- parameters and mode ---------------------------------------------------
     def _set_mode(self, mode: str) -> None:
-        self.ctrl = build_controller(mode, self.params)   # raises ValueError for unknown modes
-        self.mode = mode
+        ctrl = build_controller(mode, self.params)   # raises ValueError for unknown modes
+        if hasattr(ctrl, "set_speed"):
+            ctrl.set_speed(self.omega)
+        if hasattr(ctrl, "bumpless") and np.any(self.u != 0):
+            ctrl.bumpless(self.u, self.e_last)       # bumpless switch: start from the last command
+        self.ctrl, self.mode = ctrl, mode
+
+    def _on_speed(self, msg: RotorSpeed) -> None:
+        if not self.link.accepts(msg.tag):
+            return
+        self.omega = float(msg.omega)
+        if hasattr(self.ctrl, "set_speed"):
+            self.ctrl.set_speed(self.omega)
 
     def _set_status_every(self, n: int) -> None:
         self.status_every = n
@@ -131,7 +149,8 @@ class ControllerNode(Node):
             self.last_seen = time.monotonic()
         else:
             faults = self.ctrl.rejected + self.ctrl.resets      # the core's own input checks
-            self.u = self.ctrl.update(self.reference - y)
+            self.e_last = self.reference - y
+            self.u = self.ctrl.update(self.e_last)
             if self.ctrl.rejected + self.ctrl.resets != faults:
                 self.rejected += 1
                 self.get_logger().warning(self.ctrl.last_fault, throttle_duration_sec=1.0)

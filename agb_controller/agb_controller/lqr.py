@@ -255,6 +255,20 @@ class StateFeedbackController(StateGuard):
     def out(self) -> np.ndarray:
         return self.u
 
+    def bumpless(self, u_prev, e=None) -> None:
+        """Start from the command ``u_prev`` of the controller this one replaces
+        (bumpless mode switch): x̂ the least-norm state with C x̂ = y (y = r - e;
+        0 without a valid ``e``) and the error integral set so that the first
+        command -K x̂ + Ki zi is ``u_prev`` (clamped to the output limit)."""
+        u0 = np.clip(np.asarray(u_prev, float).reshape(2), -self.limit, self.limit)
+        self.reset()
+        if not np.all(np.isfinite(u0)):
+            return
+        if e is not None and np.all(np.isfinite(e)) and np.all(np.abs(e) <= self.measurement_range):
+            self.xh = np.linalg.pinv(self.C) @ (self.r - np.asarray(e, float).reshape(2))
+        self.zi = np.linalg.lstsq(self.Ki, u0 + self.K @ self.xh, rcond=None)[0]
+        self.u = u0
+
     def update(self, e) -> np.ndarray:
         raw = -self.K @ self.xh + self.Ki @ self.zi          # u(k) does not use e(k)
         if not self._finite(raw):

@@ -35,7 +35,7 @@ from agb_plant_sim.params import Params, load
 
 __all__ = ["PController", "PIDController", "StateGuard", "build_controller", "MODES"]
 
-MODES = ("off", "p", "pid", "lqr", "pid_retuned")
+MODES = ("off", "p", "pid", "lqr", "pid_retuned", "lqr_scheduled")
 
 
 class StateGuard:
@@ -119,6 +119,20 @@ class PIDController(_Base):
         self.e_prev = None
         self.out = np.zeros(2)
 
+    def bumpless(self, u_prev, e=None) -> None:
+        """Start from the command ``u_prev`` of the controller this one replaces
+        (bumpless mode switch): derivative 0, e_prev = e, integral
+        u_prev - Kp e, so the first command is u_prev if the error holds."""
+        u0 = np.clip(np.asarray(u_prev, float).reshape(2), -self.limit, self.limit)
+        self.reset()
+        if not np.all(np.isfinite(u0)):
+            return
+        ok = e is not None and np.all(np.isfinite(e)) and np.all(np.abs(e) <= self.measurement_range)
+        e = np.asarray(e, float).reshape(2) if ok else np.zeros(2)
+        self.e_prev = e if ok else None
+        self.i = u0 - self.kp * e
+        self.out = u0
+
     def update(self, e) -> np.ndarray:
         if self._bad(e):
             return self.out
@@ -168,4 +182,9 @@ def build_controller(mode: str, params: Params | None = None):
         from agb_controller.lqr import StateFeedbackController, design_from_params
         return StateFeedbackController(design_from_params(p), p.floats("reference", 2), ts, lim,
                                        measurement_range=rng)
+    if mode == "lqr_scheduled":
+        # gain-scheduled over the measured speed (set_speed), issue 14: scheduled_lqr.py
+        from agb_controller.scheduled_lqr import ScheduledStateFeedbackController, schedule_from_params
+        return ScheduledStateFeedbackController(schedule_from_params(p), p.floats("reference", 2), ts, lim,
+                                                measurement_range=rng)
     raise ValueError(f"unknown controller mode {mode!r}; available: {', '.join(MODES)}")

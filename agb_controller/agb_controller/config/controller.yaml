@@ -18,7 +18,7 @@
 # Seen and left alone: J4's KiX = KiY = -7e2 V/(m s) has the sign of Kp, so on a
 # quasi-static actuator it integrates toward larger offsets (a real pole near
 # +B* |Ki| / k_film, about +0.01 1/s: invisible in seconds-long runs).
-mode: pid                 # off | p | pid | lqr | pid_retuned (not the thesis' gains, see below)
+mode: pid                 # off | p | pid | lqr | pid_retuned (not the thesis' gains, see below) | lqr_scheduled
 sample_time: 2.0e-4       # [s] Ts = 0.2 ms, dSPACE DS1104 (J4 sec. 3)
 output_limit: 5.0         # [V] |ux|, |uy| <= 5 V: the 5 V bias +/- 5 V spans the 0-10 V piezo range (thesis sec. 2.2.4)
 watchdog: 0.05            # [s] wall time without a measurement before the status reports the watchdog (assumed)
@@ -98,3 +98,14 @@ lqr:
   # ... -1,575 1/s, 2.4x faster than the regulator) and the full loop is stable over 0-12,000 rpm
   # (largest Re s -0.04 1/s, that shaft mode), also without structural damping.
   observer_speed: 0.3
+
+lqr_scheduled:
+  # Gain-scheduled LQR over the measured speed (issue 14, agb_controller/scheduled_lqr.py). NOT in the
+  # thesis: J4 designs once at 8,000 rpm and names the film's speed dependence as a main model error.
+  # At each speed below the design of section `lqr` (same design model, J4's R1/R2, state_unit,
+  # observer poles and observer_speed; only the design speed changes); the compensator (F, G, C, K, Ki,
+  # L) is interpolated linearly in speed in sign-aligned modal coordinates, clamped outside the grid.
+  # Grid: the plant's speed range 0-12,000 rpm (plant.yaml fe_linear.max_rpm, the rig's top speed),
+  # 1,000 rpm apart (chosen: the closed loop checked at every 250 rpm between the points,
+  # tests/test_scheduled_lqr.py).
+  speeds_rpm: [0.0, 1000.0, 2000.0, 3000.0, 4000.0, 5000.0, 6000.0, 7000.0, 8000.0, 9000.0, 10000.0, 11000.0, 12000.0]

@@ -11,7 +11,7 @@ def register(sub, common):
     p = sub.add_parser("runup", parents=[common],
                        help="unbalance run-up over ROS 2 with bag and envelope figure")
     p.add_argument("--modes", default="off,pid,lqr",
-                   help="comma-separated controller modes to run (off, p, pid, lqr, pid_retuned); "
+                   help="comma-separated controller modes to run (off, p, pid, lqr, pid_retuned, lqr_scheduled); "
                         "default off,pid,lqr")
     p.add_argument("--from", dest="start_rpm", type=float, default=1000.0, help="start speed [rpm]")
     p.add_argument("--to", dest="end_rpm", type=float, default=11000.0, help="end speed [rpm]")
