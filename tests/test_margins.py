@@ -114,3 +114,192 @@ def test_scheduled_lqr_stable_and_damped_on_a_250_rpm_grid():
     rows = _scheduled_rows(np.arange(0.0, 12000.1, 250.0))
     assert all(r["lqr_scheduled"]["stable"] for r in rows)
     assert min(r["lqr_scheduled"]["zeta_min_pair1"] for r in rows) >= 0.2
+
+
+# ------------------------------------------------------------------ margins table (must-show)
+@pytest.fixture(scope="module")
+def table():
+    """The margins table at five speeds (0, 4,000, 7,000, 10,000, 12,000 rpm) for every
+    controller, calibrated rig, valves at their small-signal slope."""
+    return M.speed_sweep([0.0, 4000.0, 7000.0, 10000.0, 12000.0])
+
+
+def test_margins_table_across_speed_per_controller(table):
+    """Must-show (issue 14), measured (fitted rig; disk margin to 1.2 kHz, worst channel):
+    p 0.26-0.49, pid_retuned 0.33-0.95, lqr 0.57-0.86, lqr_scheduled 0.51-0.80; J4's PID
+    diverges statically below ~9.5 krpm (README, controller.yaml: a real pole, +233 1/s at
+    0 rpm with the valves) and has margin 0 there. The physical truths asserted: the
+    stable controllers are stable at every speed with a positive margin; J4's PID's
+    divergence is static (a real pole) where it diverges."""
+    for r in table:
+        for m in ("p", "pid_retuned", "lqr", "lqr_scheduled"):
+            a = r[m]
+            assert a["stable"], (r["rpm"], m, a["growth_per_s"])
+            assert a["disk_margin"] > 0 and a["disk_margin"] == min(a["disk_margin_channels"])
+            assert a["disk_margin_mimo"] <= a["disk_margin"] + 1e-9   # the bound lies below loop-at-a-time
+    for r in table[:3]:                                              # 0, 4,000, 7,000 rpm
+        a = r["pid"]
+        assert not a["stable"] and a["growth_hz"] < 1.0 and a["disk_margin"] == 0.0
+
+
+@pytest.mark.verification
+def test_disk_margin_guarantees_simultaneous_gain_changes(table):
+    """Inside the MIMO disk the loop stays stable: both valve channels' gain scaled
+    to 0.98 x the ends of the guaranteed interval (scheduled LQR, 10,000 rpm)."""
+    a = table[3]["lqr_scheduled"]
+    alpha = a["disk_margin_mimo"]
+    lo, hi = (2 - alpha) / (2 + alpha), (2 + alpha) / (2 - alpha)
+    pl = M.sampled_plant(10000.0)
+    Ac, Bc, Cc, Dc = M.controller_ss("lqr_scheduled", rpm=10000.0)
+    for k in (lo / 0.98, hi * 0.98):
+        b = M.analyse(pl, (Ac, Bc, k * Cc, k * Dc), margins=False)
+        assert b["growth_per_s"] < M.GROWTH_FLOOR, k
+
+
+def test_scheduled_first_pair_damping_at_the_table_speeds(table):
+    """Must-show (issue 14): first-pair damping ratio >= 0.2 (measured 0.30-0.33)."""
+    assert min(r["lqr_scheduled"]["zeta_min_pair1"] for r in table) >= 0.2
+
+
+def test_single_point_lqr_response_rises_above_off_past_10_krpm(table):
+    """The issue's observation, reproduced on the linear loop: the steady 1X unbalance
+    response of the single-point LQR exceeds the uncontrolled one past 10,000 rpm
+    (measured 1.15 x at 10,000, 1.30 x at 12,000 rpm), while it is far below at the
+    critical speeds (0.24 x at 7,000 rpm)."""
+    assert table[2]["lqr"]["unbalance_ratio_to_off"] < 0.5
+    assert table[3]["lqr"]["unbalance_ratio_to_off"] > 1.0 and table[4]["lqr"]["unbalance_ratio_to_off"] > 1.0
+
+
+@pytest.mark.xfail(strict=True, reason=(
+    "model cannot meet it with J4's weights: steady 1X response of lqr_scheduled / off = 1.11 at 10,000, "
+    "1.34 at 11,000, 1.35 at 12,000 rpm (single-point LQR 1.15 / 1.30 / 1.30). Cause: not the design speed "
+    "(the film coefficients, and so the scheduled gains, change < 6 % over 0-12 krpm: |K| 0.696-0.732e6) "
+    "but the law: R1 weighs only the displacements of modes 1-2 and the integrals, the regulator raises the "
+    "first mode from 118/126 Hz to 145/151 Hz (zeta ~0.33) and adds a 28-35 Hz pair, so the 1X line at "
+    "167-200 Hz (10-12 krpm) meets a closed-loop dynamic stiffness below the free rotor's (which is past its "
+    "critical speeds, on its mass line)"))
+def test_scheduled_lqr_response_after_the_critical_speeds_not_above_off(table):
+    """Must-show (issue 14): the scheduled LQR's vibration after the critical speeds no
+    longer rises above the uncontrolled level (steady 1X response, 10,000 and 12,000 rpm)."""
+    for r in table[3:]:
+        assert r["lqr_scheduled"]["unbalance_ratio_to_off"] <= 1.0, r["rpm"]
+
+
+# ------------------------------------------------------------------ uncertainty
+@pytest.mark.verification
+def test_nominal_perturbation_is_the_calibrated_model():
+    from agb_controller.design_model import full_model
+    a, b = full_model(7000.0), M.Perturbation({}).full_model(7000.0)
+    np.testing.assert_array_equal(a.A, b.A)
+    np.testing.assert_allclose(a.B, b.B, rtol=1e-15, atol=0)        # B* x n/n: round-off
+    c = M.Perturbation({"film_k_scale": 1.2, "valve_exponent": 2.65}).full_model(7000.0)
+    np.testing.assert_allclose(c.K, 1.2 * a.K)
+    np.testing.assert_allclose(c.Bstar, a.Bstar * 2.65 / 2.09)
+
+
+def test_uncertainty_box_is_the_calibration_intervals():
+    """The box's housing and valve-law rows are calibration.yaml's `fitted` 1-sigma
+    intervals (read from its comment block) around the values in force."""
+    from pathlib import Path
+
+    import agb_plant_sim
+    text = (Path(agb_plant_sim.__file__).parent / "config" / "calibration.yaml").read_text()
+    assert "n  = 2.09      [1.54, 2.65]" in text
+    assert "kX = 8.64e6 N/m [7.46e6, 1.00e7]     kY = 6.24e6 N/m [5.61e6, 6.95e6]" in text
+    assert "c  = 1160 N s/m [787, 1712]" in text
+    U = M.UNCERTAINTY
+    assert U["valve_exponent"] == (1.54, 2.09, 2.65)
+    assert U["housing_kx"] == (7.46e6, 8.64e6, 1.00e7) and U["housing_ky"] == (5.61e6, 6.24e6, 6.95e6)
+    assert U["housing_c"] == (787.0, 1160.0, 1712.0)
+    rp = load("rotor")
+    assert rp.float("gas_bearing.support.kx") == U["housing_kx"][1]
+    assert rp.float("gas_bearing.support.cy") == U["housing_c"][1]
+    assert len(M.corners()) == 2 ** len(U) and len(M.monte_carlo(3)) == 3
+
+
+def test_worst_case_over_a_small_monte_carlo():
+    """Must-show (issue 14), the small version (the CLI runs more: `agb control margins
+    --samples N --corners`): two Monte Carlo samples and the nominal model, each at the
+    small-signal and steepest valve slope, at 10,000 rpm: the scheduled LQR stays stable
+    and the worst case is no better than the nominal (it is among the cases)."""
+    cases = [dict()] + M.monte_carlo(2, seed=1)
+    r = M.robustness([10000.0], cases, ("lqr_scheduled",))
+    x = r["modes"]["lqr_scheduled"]
+    assert len(x["disk_margin"]) == 6 and x["stable_fraction"] == 1.0
+    assert x["worst_disk_margin"] == min(x["disk_margin"]) <= x["disk_margin"][0]
+    assert x["worst_zeta_pair1"] >= 0.2
+
+
+# ------------------------------------------------------------------ CLI
+def test_agb_control_margins_and_schedule_cli(tmp_path, capsys):
+    import json
+
+    from agb_tools.cli import main
+    assert main(["control", "margins", "--speeds", "7000,11000", "--controllers", "pid_retuned,lqr_scheduled",
+                 "--out", str(tmp_path), "--json", "--quiet"]) == 0
+    d = json.loads(capsys.readouterr().out)
+    assert (tmp_path / "control_margins.png").stat().st_size > 10_000
+    assert [r["rpm"] for r in d["rows"]] == [7000.0, 11000.0]
+    row = d["rows"][1]["lqr_scheduled"]
+    assert row["stable"] and row["disk_margin"] > 0 and len(row["pair1_zeta"]) == 2
+    assert all(abs(e["im"]) < 2 * math.pi * 500 for e in row["eigenvalues_below_500hz"])
+    assert main(["control", "schedule", "--out", str(tmp_path)]) == 0
+    out = capsys.readouterr().out
+    assert "|K| varies" in out and (tmp_path / "lqr_schedule.png").is_file()
+    assert main(["control", "margins", "--controllers", "lqr,foo", "--no-plot"]) == 2
+    assert "--controllers: unknown ['foo']" in capsys.readouterr().err
+    assert main(["control", "margins", "--speeds", "0:20000:1000", "--no-plot"]) == 2
+
+
+# ------------------------------------------------------------------ run-up (core loop, no ROS)
+def _core_runup(mode, r0=1000.0, r1=12000.0, rate=4000.0):
+    """In-process run-up (PlantSimulation with the valves, the controller core fed the
+    plant's speed every step as controller_node does): radial disc displacement."""
+    from agb_controller.pid import build_controller
+    from agb_plant_sim.plant import PlantSimulation
+    sim = PlantSimulation(load("plant"))
+    ctrl = build_controller(mode)
+    sim.omega = sim.omega_target = r0 * math.pi / 30
+    sim.set_speed(r1 * math.pi / 30, rate * math.pi / 30)
+    y = np.zeros(2)
+    rpm, rad = [], []
+    for _ in range(int(((r1 - r0) / rate + 0.05) / sim.dt)):
+        if hasattr(ctrl, "set_speed"):
+            ctrl.set_speed(sim.omega)
+        m = sim.step(ctrl.update(-y))
+        y = np.array([m["x"], m["y"]])
+        rpm.append(sim.omega * 30 / math.pi)
+        rad.append(math.hypot(*y))
+    return np.array(rpm), np.array(rad)
+
+
+@pytest.fixture(scope="module")
+def runups():
+    return {m: _core_runup(m) for m in ("off", "lqr", "lqr_scheduled")}
+
+
+def _bins(run, lo=9000.0, hi=12000.0, w=500.0):
+    rpm, rad = run
+    return np.array([rad[(rpm >= a) & (rpm < a + w)].max() for a in np.arange(lo, hi, w)])
+
+
+@pytest.mark.slow
+def test_runup_single_point_lqr_above_off_past_10_krpm(runups):
+    """The issue's premise on the run-up (1,000 -> 12,000 rpm at 4,000 rpm/s): measured
+    peak per 500 rpm, 10,000-12,000 rpm: LQR 3.99/3.85/3.64/3.39 um vs off 3.42/3.01/2.72/2.50 um;
+    at the critical speeds (7,500 rpm) LQR 3.6 um vs off 16.7 um."""
+    off, lqr = _bins(runups["off"], 10000.0), _bins(runups["lqr"], 10000.0)
+    assert np.all(lqr > off)
+    assert _bins(runups["lqr"], 7000.0, 8000.0).max() < 0.5 * _bins(runups["off"], 7000.0, 8000.0).max()
+
+
+@pytest.mark.slow
+@pytest.mark.xfail(strict=True, reason=(
+    "model cannot meet it with J4's weights: run-up peak per 500 rpm, 10,000-12,000 rpm, lqr_scheduled "
+    "3.69/3.69/3.64/3.42 um vs off 3.42/3.01/2.72/2.50 um (single-point LQR 3.99/3.85/3.64/3.39 um); "
+    "the scheduled one is lower than the single-point one by up to 8 % but not below off: the cause is the "
+    "law, not the design speed (see test_scheduled_lqr_response_after_the_critical_speeds_not_above_off)"))
+def test_runup_scheduled_lqr_not_above_off_after_the_critical_speeds(runups):
+    """Must-show (issue 14) on the run-up: after the critical speeds (9,000-12,000 rpm)
+    the scheduled LQR's peak displacement is not above the uncontrolled one."""
+    assert np.all(_bins(runups["lqr_scheduled"]) <= _bins(runups["off"]))

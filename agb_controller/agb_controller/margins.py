@@ -66,6 +66,13 @@ CONTROLLERS = ("p", "pid", "pid_retuned", "lqr", "lqr_scheduled")
 #: 1/s for zeta_s >= 1e-4 at >= 1.6 kHz). A real divergence (static, spill-over) grows at 20-1000 1/s here.
 GROWTH_FLOOR = 1.0
 
+#: [Hz] disk margins are taken up to here (``disk_margin``); ``disk_margin_full`` up to the Nyquist
+#: frequency. Above, the FE shaft modes (first at ~1.4-1.7 kHz) have zeta ~ 1e-5 .. 1e-4 without structural
+#: damping (see GROWTH_FLOOR): |S| there is a pole-zero pair on the unit circle and the full-band margin is a
+#: margin against the model's missing damping (measured 0.018 at 1,000 rpm, 1,625 Hz, lqr_scheduled), not
+#: one the controllers' gains or phase set
+CONTROL_BAND_HZ = 1200.0
+
 #: [1/s] |s| below this is the integral action's slow drift (controller.yaml: J4's Ki has the sign
 #: of Kp): reported, not counted as a growth (as agb_tools/validation/studies.py)
 SLOW = 1.0
@@ -95,11 +102,25 @@ class SampledPlant:
         return self.eig[0]
 
 
+_VALVES: dict = {}
+
+
+def _valve_params(valve_params: Params | None = None):
+    """ValveParams of ``valve_params`` (default valve.yaml with the calibration), memoised."""
+    from agb_plant_sim.params import calibration_digest
+    from agb_plant_sim.piezo_valve import ValveParams
+    if valve_params is not None:
+        return ValveParams.from_params(valve_params)
+    key = calibration_digest()
+    if key not in _VALVES:
+        _VALVES[key] = ValveParams.from_params(load("valve"))
+    return _VALVES[key]
+
+
 def _valve_ss(slope: float, valve_params: Params | None = None):
     """One valve as w+ = Av w + bv u, u_eff = cv w + dv u (frf.valve_tf's
     V(z) = z e1' (zI - Av)^-1 bv)."""
-    from agb_plant_sim.piezo_valve import ValveParams
-    vp = ValveParams.from_params(valve_params if valve_params is not None else load("valve"))
+    vp = _valve_params(valve_params)
     kp, kd, N, t = vp.kp, vp.kd, vp.derivative_filter, vp.sample_time
     g = float(slope)
     Av = np.array([[-g * (kp + N * kd), -g * N], [-t * N * kd, 1 - t * N]])
@@ -111,9 +132,8 @@ def _valve_ss(slope: float, valve_params: Params | None = None):
 
 def small_signal_slope(valve_params: Params | None = None) -> tuple[float, float]:
     """(small-signal slope after a reversal, steepest branch slope) of the stack [V/V]."""
-    from agb_plant_sim.piezo_valve import PIHysteresis, ValveParams
-    vp = ValveParams.from_params(valve_params if valve_params is not None else load("valve"))
-    return tuple(float(g) for g in PIHysteresis(vp).slope_range)
+    from agb_plant_sim.piezo_valve import PIHysteresis
+    return tuple(float(g) for g in PIHysteresis(_valve_params(valve_params)).slope_range)
 
 
 def sampled_plant(rpm: float, plant_params: Params | None = None, ts: float = 2e-4,
@@ -176,14 +196,35 @@ def controller_ss(mode: str, cp: Params | None = None, rpm: float = 0.0):
         else:
             from agb_controller.scheduled_lqr import schedule_from_params
             d = schedule_from_params(cp).frozen(rpm)
-        F, G, C, K, Ki, L = d.dm.F, d.dm.G, d.dm.Cr, d.K, d.Ki, d.L
-        n = F.shape[0]
-        # x̂+ = (F - G K - L C) x̂ + G Ki zi + L y, zi+ = zi - y, u = -K x̂ + Ki zi
-        Ac = np.block([[F - G @ K - L @ C, G @ Ki], [np.zeros((2, n)), I2]])
-        Bc = np.vstack([L, -I2])
-        Cc = np.hstack([-K, Ki])
-        return Ac, Bc, Cc, np.zeros((2, 2))
+        return _observer_ss(d)
     raise ValueError(f"unknown controller mode {mode!r}")
+
+
+def controller_factory(mode: str, cp: Params | None = None):
+    """``rpm -> controller_ss(mode, cp, rpm)`` with the design (or schedule)
+    made once: for sweeps."""
+    cp = cp if cp is not None else load("controller")
+    if mode == "lqr":
+        from agb_controller.lqr import design_from_params
+        ss = controller_ss(mode, cp)
+        return lambda rpm: ss
+    if mode == "lqr_scheduled":
+        from agb_controller.scheduled_lqr import schedule_from_params
+        sch = schedule_from_params(cp)
+        return lambda rpm: _observer_ss(sch.frozen(rpm))
+    ss = controller_ss(mode, cp)
+    return lambda rpm: ss
+
+
+def _observer_ss(d):
+    F, G, C, K, Ki, L = d.dm.F, d.dm.G, d.dm.Cr, d.K, d.Ki, d.L
+    n = F.shape[0]
+    I2 = np.eye(2)
+    # x̂+ = (F - G K - L C) x̂ + G Ki zi + L y, zi+ = zi - y, u = -K x̂ + Ki zi
+    Ac = np.block([[F - G @ K - L @ C, G @ Ki], [np.zeros((2, n)), I2]])
+    Bc = np.vstack([L, -I2])
+    Cc = np.hstack([-K, Ki])
+    return Ac, Bc, Cc, np.zeros((2, 2))
 
 
 def closed_loop(pl: SampledPlant, ctrl) -> np.ndarray:
@@ -299,7 +340,8 @@ def analyse(pl: SampledPlant, ctrl, split_hz: float | None = None, margins: bool
            "slow_drift_per_s": slow, "band_split_hz": split, **first_pairs(sp, gain, split),
            "eigenvalues_s": s}
     if ctrl is None or not margins:
-        out.update(disk_margin=math.nan, disk_margin_channels=[math.nan, math.nan], disk_margin_mimo=math.nan)
+        out.update(disk_margin=math.nan, disk_margin_channels=[math.nan, math.nan], disk_margin_mimo=math.nan,
+                   disk_margin_full=math.nan)
         return out
     # frequency grid with every pole frequency of plant and loop
     s_ol = np.log(ol[np.abs(ol) > 0].astype(complex)) / ts
@@ -311,12 +353,16 @@ def analyse(pl: SampledPlant, ctrl, split_hz: float | None = None, margins: bool
     Lz = -np.einsum("fij,fjk->fik", Kz, P)            # loop broken at the plant input
     S = np.linalg.inv(np.eye(2)[None] + Lz)
     Sh = S - 0.5 * np.eye(2)[None]
-    per = np.abs(np.diagonal(Sh, axis1=1, axis2=2)).max(axis=0)
+    dia = np.abs(np.diagonal(Sh, axis1=1, axis2=2))          # (f, 2)
     mimo = np.linalg.svd(Sh, compute_uv=False)[:, 0]
-    ch = (1.0 / per) if out["stable"] else np.zeros(2)
-    a_mimo = float(1.0 / mimo.max()) if out["stable"] else 0.0
-    out.update(disk_margin=float(ch.min()), disk_margin_channels=ch.tolist(), disk_margin_mimo=a_mimo,
-               disk_margin_hz=float(f[np.argmax(np.abs(np.diagonal(Sh, axis1=1, axis2=2)).max(axis=1))]),
+    band = f <= CONTROL_BAND_HZ
+    ok = out["stable"]
+    ch = (1.0 / dia[band].max(axis=0)) if ok else np.zeros(2)
+    out.update(disk_margin=float(ch.min()), disk_margin_channels=ch.tolist(),
+               disk_margin_mimo=float(1.0 / mimo[band].max()) if ok else 0.0,
+               disk_margin_hz=float(f[band][np.argmax(dia[band].max(axis=1))]),
+               disk_margin_full=float(1.0 / dia.max()) if ok else 0.0,
+               disk_margin_full_hz=float(f[np.argmax(dia.max(axis=1))]),
                **{f"disk_{k}": v for k, v in disk_gain_phase(float(ch.min())).items()})
     return out
 
@@ -329,15 +375,21 @@ def speed_sweep(rpms, modes=CONTROLLERS, cp: Params | None = None, plant_params:
     full model (default the calibrated one). ``margins=False``: eigenvalues
     and pairs only (no frequency response)."""
     cp = cp if cp is not None else load("controller")
+    plant_params = plant_params if plant_params is not None else load("plant")
     ts = cp.float("sample_time", positive=True)
+    laws = {m: controller_factory(m, cp) for m in modes}
     rows = []
     for k, r in enumerate(np.asarray(rpms, float)):
         fm = fm_factory(float(r)) if fm_factory is not None else None
         pl = sampled_plant(float(r), plant_params, ts, valve_slope, fm=fm)
         split = band_split_hz(pl)
         row = {"rpm": float(r), "off": analyse(pl, None, split)}
+        u0 = row["off"]["unbalance_m_per_n"] = unbalance_response(pl, None)
         for m in modes:
-            row[m] = analyse(pl, controller_ss(m, cp, float(r)), split, margins)
+            c = laws[m](float(r))
+            a = row[m] = analyse(pl, c, split, margins)
+            a["unbalance_m_per_n"] = u = unbalance_response(pl, c)
+            a["unbalance_ratio_to_off"] = u / u0 if r > 0 and u0 > 0 else math.nan
         rows.append(row)
         if progress:
             progress(k + 1, len(rpms), float(r))
@@ -386,8 +438,9 @@ _RIGS: dict = {}
 
 def _rig_model(kx, ky, c, plant_params):
     from agb_plant_sim.rotor.rig import build_rig
+    from agb_plant_sim.params import calibration_digest
     p = plant_params if plant_params is not None else load("plant")
-    key = (float(kx), float(ky), float(c), p.digest())
+    key = (float(kx), float(ky), float(c), p.digest(), calibration_digest())
     if key not in _RIGS:
         ov = list(p.section("fe_linear").strings("rotor_overrides")) + [
             f"gas_bearing.support.kx={kx!r}", f"gas_bearing.support.ky={ky!r}",
@@ -418,6 +471,7 @@ def robustness(rpms, samples: list[dict], modes=CONTROLLERS, cp: Params | None =
     per mode the smallest disk margin and first-pair damping over speeds, per
     sample, and the worst sample."""
     cp = cp if cp is not None else load("controller")
+    plant_params = plant_params if plant_params is not None else load("plant")
     slopes = list(small_signal_slope()) if valve_slopes is None else list(valve_slopes)
     res = {m: {"disk_margin": [], "zeta_pair1": [], "growth": [], "stable": []} for m in modes}
     cases = []

@@ -25,7 +25,8 @@ def save_figure(fig, path, dpi: int = 120) -> str:
     return str(path)
 
 _STYLE = {"off": dict(color="0.35", ls="--"), "p": dict(color="tab:orange"),
-          "pid": dict(color="tab:blue"), "lqr": dict(color="tab:green")}
+          "pid": dict(color="tab:blue"), "lqr": dict(color="tab:green"),
+          "pid_retuned": dict(color="tab:purple"), "lqr_scheduled": dict(color="tab:red", ls="-.")}
 
 
 def runup_envelope_figure(curves: dict, limit: float, path: str | Path, title: str = "") -> str:

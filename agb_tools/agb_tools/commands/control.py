@@ -1,4 +1,8 @@
-"""``agb control design|rootlocus``: the model-based controllers on the design model.
+"""``agb control design|rootlocus|frf|margins|schedule``: the model-based controllers on the design model.
+
+``margins`` (issue 14): eigenvalues, first-pair damping, disk margins of the sampled loop with the
+valves across speed per controller, robustness over the uncertainty box (agb_controller/margins.py).
+``schedule``: the gain-scheduled LQR's design grid and its gains against speed (scheduled_lqr.py).
 
 ``design``: the linear design model at the operating point of
 ``controller.yaml`` ``lqr`` (J4: 8,000 rpm, 4 bar, 5 V; pressure and bias are
@@ -72,6 +76,33 @@ def register(sub, common):
     f.add_argument("--fmax", type=float, default=400.0)
     f.add_argument("--no-plot", action="store_true", help="skip the PNG")
     f.set_defaults(func=cmd_frf)
+
+    m = ss.add_parser("margins", parents=[common],
+                      help="eigenvalues, first-pair damping and disk margins across speed per controller, "
+                           "robustness over the model's uncertainty (issue 14), PNG")
+    m.add_argument("--speeds", default="0:12000:500",
+                   help="speeds, start:stop:step or a comma list [rpm] (default 0:12000:500)")
+    m.add_argument("--controllers", default="p,pid,pid_retuned,lqr,lqr_scheduled",
+                   help="controller modes of controller.yaml (default p,pid,pid_retuned,lqr,lqr_scheduled)")
+    m.add_argument("--valve-slope", type=float, default=None,
+                   help="stack slope of the valves' small-signal model [V/V] (default: the slope after a "
+                        "reversal, 0.60; 0 = no valves, quasi-static B*)")
+    m.add_argument("--samples", type=int, default=0,
+                   help="Monte Carlo samples over the uncertainty box (margins.UNCERTAINTY), each at the "
+                        "small-signal and the steepest valve slope (default 0: nominal only)")
+    m.add_argument("--corners", action="store_true",
+                   help="also every corner of the uncertainty box (2^6 x 2 slopes: minutes)")
+    m.add_argument("--robust-speeds", default="0,3000,6000,7500,9000,10500,12000",
+                   help="speeds of the uncertainty sweep [rpm] (default 0,3000,6000,7500,9000,10500,12000)")
+    m.add_argument("--seed", type=int, default=0, help="Monte Carlo seed (default 0)")
+    m.add_argument("--no-plot", action="store_true", help="skip the PNG")
+    m.add_argument("--quiet", action="store_true", help="no progress lines")
+    m.set_defaults(func=cmd_margins)
+
+    sc = ss.add_parser("schedule", parents=[common],
+                       help="gain-scheduled LQR (lqr_scheduled): design grid, gains against speed, PNG")
+    sc.add_argument("--no-plot", action="store_true", help="skip the PNG")
+    sc.set_defaults(func=cmd_schedule)
 
 
 def cmd_frf(args) -> Result:
@@ -402,3 +433,212 @@ def _frf_compare(args, cp, pp, freqs, ts) -> Result:
         figs.append(save_figure(fig, Path(args.out) / "frf_controllers.png"))
     return Result({"freqs_hz": freqs, "amplitude_m_per_N": {k: v for k, v in curves.items()},
                    "rpm": args.rpm, "pressure_bar": args.pressure}, "\n".join(lines), figs)
+
+
+# ------------------------------------------------------------------ margins (issue 14)
+def _controller_list(spec: str) -> list[str]:
+    from agb_controller.pid import MODES
+    names = [c.strip() for c in spec.split(",") if c.strip()]
+    bad = [c for c in names if c not in MODES or c == "off"]
+    if bad or not names:
+        raise UserError(f"--controllers: unknown {bad or names}; choose from "
+                        f"{', '.join(m for m in MODES if m != 'off')}")
+    return names
+
+
+def _slim(a: dict) -> dict:
+    """A margins row for JSON: the closed-loop eigenvalues below 500 Hz (Im >= 0)."""
+    out = {k: v for k, v in a.items() if k != "eigenvalues_s"}
+    s = np.asarray(a["eigenvalues_s"])
+    s = s[(s.imag >= 0) & (s.imag < 2 * math.pi * 500.0)]
+    out["eigenvalues_below_500hz"] = [{"re": float(v.real), "im": float(v.imag)} for v in s[np.argsort(s.imag)]]
+    return out
+
+
+def cmd_margins(args) -> Result:
+    import sys
+
+    from agb_controller import margins as M
+    from agb_plant_sim.params import load
+
+    cp = load("controller", args.overrides)
+    names = _controller_list(args.controllers)
+    speeds = _speeds(args.speeds)
+    if not len(speeds) or speeds.max() > 12000.0 + 1e-9:
+        raise UserError("--speeds: need at least one speed within 0..12000 rpm (the plant's grid)")
+    if args.valve_slope is not None and not (math.isfinite(args.valve_slope) and args.valve_slope < 2.8):
+        raise UserError(f"--valve-slope must be finite and below 2.8 (the valves' PD loop limit), got {args.valve_slope}")
+    if not (0 <= args.samples <= 10000):
+        raise UserError(f"--samples must lie in 0..10000, got {args.samples}")
+    show = not (args.quiet or args.json)
+
+    def prog(k, n, *rest):
+        if show:
+            print(f"  [{k}/{n}] {rest[0]:.0f} rpm" if rest else f"  [{k}/{n}] uncertainty cases",
+                  file=sys.stderr, flush=True)
+
+    t0 = time.perf_counter()
+    try:
+        rows = M.speed_sweep(speeds, names, cp, None, args.valve_slope, progress=prog)
+    except ValueError as exc:
+        raise UserError(f"margins: {exc}") from None
+    t_sweep = time.perf_counter() - t0
+    robust = None
+    if args.samples or args.corners:
+        rsp = _speeds(args.robust_speeds)
+        cases = [dict()]                                  # the nominal model
+        for k, (lo, _, hi) in M.UNCERTAINTY.items():       # one parameter at a time at its ends
+            cases += [{k: lo}, {k: hi}]
+        cases += M.monte_carlo(args.samples, args.seed)
+        if args.corners:
+            cases += M.corners()
+        robust = M.robustness(rsp, cases, names, cp, progress=prog)
+        robust["n_cases"] = len(robust["cases"])
+    data = {"speeds_rpm": speeds, "controllers": names, "valve_slope": args.valve_slope
+            if args.valve_slope is not None else M.small_signal_slope()[0],
+            "rows": [{"rpm": r["rpm"], **{m: _slim(r[m]) for m in ["off"] + names}} for r in rows],
+            "uncertainty_box": {k: list(v) for k, v in M.UNCERTAINTY.items()}, "robustness": robust,
+            "timing_s": {"sweep": t_sweep, "total": time.perf_counter() - t0}}
+    text = _margins_text(data)
+    figs = [] if args.no_plot else [_margins_plot(Path(args.out) / "control_margins.png", data)]
+    return Result(data, text, figs)
+
+
+def _margins_text(d) -> str:
+    names = d["controllers"]
+    L = [f"sampled loop (Ts 0.2 ms) with the valves' small-signal dynamics (stack slope {d['valve_slope']:.3f} V/V), "
+         "full FE + MRE model, calibration in force",
+         "per speed and controller: growth = largest Re s of the moved poles [1/s] (! = unstable, "
+         "> 1 1/s), zeta1 = smallest damping of the first pair (5 Hz .. the first/second-mode split), "
+         "zeta2 = the second pair's, DM = disk margin at the valve command up to 1.2 kHz (loop-at-a-time, worst "
+         "channel; MIMO lower bound; full = to Nyquist, set by the shaft modes without structural damping), "
+         "the gain [dB] / phase [deg] DM guarantees, 1X = steady unbalance response / off"]
+    head = f"{'rpm':>6} {'ctrl':<13} {'growth':>8} {'f1 [Hz]':>13} {'zeta1':>6} {'zeta2':>6} {'DM':>6} {'MIMO':>6} " \
+           f"{'gain dB':>13} {'PM':>5} {'1X':>5} {'full':>6}"
+    L.append(head)
+    for r in d["rows"]:
+        o = r["off"]
+        L.append(f"{r['rpm']:6.0f} {'off':<13} {o['growth_per_s']:8.2f} "
+                 f"{'/'.join(f'{f:.0f}' for f in o['pair1_fn_hz']):>13} {o['zeta_min_pair1']:6.3f} "
+                 f"{o['zeta_min_pair2']:6.3f}")
+        for m in names:
+            a = r[m]
+            g = a.get("disk_gain_db", [0.0, 0.0])
+            L.append(f"{'':6} {m:<13} {a['growth_per_s']:8.2f}{' ' if a['stable'] else '!'}"
+                     f"{'/'.join(f'{f:.0f}' for f in a['pair1_fn_hz']):>12} {a['zeta_min_pair1']:6.3f} "
+                     f"{a['zeta_min_pair2']:6.3f} {a['disk_margin']:6.3f} {a['disk_margin_mimo']:6.3f} "
+                     f"{g[0]:6.1f}/{g[1]:+5.1f} {a.get('disk_phase_deg', 0.0):5.1f} "
+                     f"{a['unbalance_ratio_to_off']:5.2f} {a['disk_margin_full']:6.3f}")
+    L.append("over speed (min / max):")
+    for m in names:
+        dm = [r[m]["disk_margin"] for r in d["rows"]]
+        z1 = [r[m]["zeta_min_pair1"] for r in d["rows"]]
+        st = all(r[m]["stable"] for r in d["rows"])
+        full = [r[m]["disk_margin_full"] for r in d["rows"]]
+        L.append(f"  {m:<13} {'stable' if st else 'UNSTABLE somewhere':<19} disk margin min {min(dm):.3f} "
+                 f"(at {d['rows'][int(np.argmin(dm))]['rpm']:.0f} rpm; full band {min(full):.3f}), zeta1 min "
+                 f"{min(z1):.3f} (at {d['rows'][int(np.argmin(z1))]['rpm']:.0f} rpm)")
+    rb = d["robustness"]
+    if rb:
+        L.append(f"uncertainty ({rb['n_cases']} cases: nominal, each parameter at its ends, Monte Carlo"
+                 f"{', corners' if rb['n_cases'] > 13 + 64 else ''}; each at valve slopes "
+                 f"{', '.join(f'{g:.2f}' for g in sorted({c['valve_slope'] for c in rb['cases']}))}) at "
+                 f"{', '.join(f'{r:.0f}' for r in rb['rpms'])} rpm:")
+        for m in names:
+            x = rb["modes"][m]
+            wc = x["worst_case"]
+            L.append(f"  {m:<13} worst disk margin {x['worst_disk_margin']:.3f}, worst zeta1 {x['worst_zeta_pair1']:.3f}, "
+                     f"stable in {100 * x['stable_fraction']:.0f} % of the cases; disk margin percentiles "
+                     f"5/50/95 % {np.percentile(x['disk_margin'], 5):.3f}/{np.percentile(x['disk_margin'], 50):.3f}/"
+                     f"{np.percentile(x['disk_margin'], 95):.3f}; worst at "
+                     + (", ".join(f"{k}={v:.4g}" for k, v in wc["sample"].items()) or "nominal")
+                     + f", slope {wc['valve_slope']:.2f}")
+    L.append(f"sweep {d['timing_s']['sweep']:.1f} s, total {d['timing_s']['total']:.1f} s")
+    return "\n".join(L)
+
+
+def _margins_plot(path, d) -> str:
+    from agb_tools.figures import _STYLE, _pyplot
+    plt = _pyplot()
+    fig, axes = plt.subplots(2, 2, figsize=(11, 7.5), sharex=True)
+    rpm = [r["rpm"] for r in d["rows"]]
+    for m in ["off"] + d["controllers"]:
+        st = _STYLE.get(m, {})
+        z1 = [r[m]["zeta_min_pair1"] for r in d["rows"]]
+        z2 = [r[m]["zeta_min_pair2"] for r in d["rows"]]
+        axes[0, 0].plot(rpm, z1, marker=".", label=m, **st)
+        axes[0, 1].plot(rpm, z2, marker=".", label=m, **st)
+        if m == "off":
+            continue
+        dm = [r[m]["disk_margin"] for r in d["rows"]]
+        axes[1, 0].plot(rpm, dm, marker=".", label=m, **st)
+        axes[1, 1].plot(rpm, [r[m]["unbalance_ratio_to_off"] for r in d["rows"]], marker=".", label=m, **st)
+    axes[0, 0].axhline(0.2, color="tab:red", lw=0.8, label="0.2 (issue 14)")
+    axes[0, 0].set_ylabel("first pair: smallest damping ratio")
+    axes[0, 1].set_ylabel("second pair: smallest damping ratio")
+    axes[1, 0].set_ylabel("disk margin to 1.2 kHz (valve command, worst channel)")
+    axes[1, 1].set_ylabel("steady 1X unbalance response / off")
+    axes[1, 1].axhline(1.0, color="0.3", lw=0.8)
+    axes[1, 1].set_yscale("log")
+    for ax in axes.ravel():
+        ax.grid(True, alpha=0.3)
+        ax.legend(fontsize=7)
+    for ax in axes[1]:
+        ax.set_xlabel("rotor speed [rpm]")
+    fig.suptitle("Sampled-data loop with the valves across speed (calibrated rig); issue 14", fontsize=10)
+    return save_figure(fig, path)
+
+
+def cmd_schedule(args) -> Result:
+    from agb_controller.scheduled_lqr import schedule_from_params
+    from agb_plant_sim.params import ParamError, load
+
+    cp = load("controller", args.overrides)
+    try:
+        sch = schedule_from_params(cp)
+    except (ValueError, ParamError) as exc:
+        raise UserError(f"lqr_scheduled: {exc}") from None
+    fine = np.linspace(float(sch.rpms[0]), float(sch.rpms[-1]), 241)
+    K = np.array([sch.matrices(r)["K"] for r in fine])
+    Kp = np.array([sch.K[i] for i in range(len(sch.rpms))])
+    norms = sch.gain_norms(fine)
+    data = {"design_speeds_rpm": sch.rpms, "rpm": fine, "K_norm": norms["K"], "Ki_norm": norms["Ki"],
+            "L_norm": norms["L"], "K_design_points": Kp, "Ki_design_points": sch.Ki, "L_design_points": sch.L,
+            "K_channel_norm": np.linalg.norm(K, axis=2)}
+    lines = ["gain-scheduled LQR (controller.yaml lqr_scheduled; the lqr section's design at each speed)",
+             f"{'rpm':>7} {'|K| ux':>10} {'|K| uy':>10} {'|Ki|':>9} {'|L|':>9}"]
+    for i, r in enumerate(sch.rpms):
+        lines.append(f"{r:7.0f} {np.linalg.norm(sch.K[i][0]):10.4g} {np.linalg.norm(sch.K[i][1]):10.4g} "
+                     f"{np.linalg.norm(sch.Ki[i]):9.4g} {np.linalg.norm(sch.L[i]):9.4g}")
+    k = norms["K"]
+    lines.append(f"|K| varies {100 * (k.max() / k.min() - 1):.1f} % over {sch.rpms[0]:.0f}-{sch.rpms[-1]:.0f} rpm")
+    figs = [] if args.no_plot else [schedule_figure(sch, Path(args.out) / "lqr_schedule.png")]
+    return Result(data, "\n".join(lines), figs)
+
+
+def schedule_figure(sch, path, speeds=None) -> str:
+    """The scheduled LQR's gains against speed (linear between design points);
+    ``speeds``: (min, max) speed of a run to shade."""
+    from agb_tools.figures import _pyplot
+    plt = _pyplot()
+    fine = np.linspace(float(sch.rpms[0]), float(sch.rpms[-1]), 241)
+    K = np.array([sch.matrices(r)["K"] for r in fine])
+    norms = sch.gain_norms(fine)
+    fig, axes = plt.subplots(3, 1, figsize=(7.5, 8), sharex=True)
+    for c, name in enumerate(("ux", "uy")):
+        axes[0].plot(fine, np.linalg.norm(K[:, c], axis=1), label=f"|K| row {name}")
+    axes[0].plot(sch.rpms, np.linalg.norm(sch.K, axis=2), "k.", ms=5)
+    axes[0].set_ylabel("|K| per channel [V/m, V s/m]")
+    for j in range(min(K.shape[2] // 2, 4)):
+        axes[1].plot(fine, K[:, 0, j], label=f"K ux, eta{j + 1}")
+    axes[1].set_ylabel("K on the mode displacements [V/m]")
+    axes[2].plot(fine, norms["L"], label="|L| observer")
+    axes[2].plot(fine, norms["Ki"] * 1e3, label="|Ki| x 1e3")
+    axes[2].set_xlabel("rotor speed [rpm] (dots: design points)")
+    for ax in axes:
+        if speeds is not None:
+            ax.axvspan(*speeds, color="0.9", zorder=0, label="run-up")
+        ax.grid(True, alpha=0.3)
+        ax.legend(fontsize=7)
+    axes[0].set_title("Scheduled LQR (lqr_scheduled) gains against speed, linear between design points", fontsize=9)
+    return save_figure(fig, path)

@@ -84,6 +84,11 @@ def run(args) -> Result:
     fig = runup_envelope_figure(curves, limit, args.out / "runup_envelope.png",
                                 f"Run-up {args.start_rpm:.0f}-{args.end_rpm:.0f} rpm at {args.rate:.0f} rpm/s "
                                 f"(plant model: {plant.str('model')})")
+    if "lqr_scheduled" in modes:                  # issue 14: the schedule the run went through
+        from agb_controller.scheduled_lqr import schedule_from_params
+        from agb_tools.commands.control import schedule_figure
+        figs.append(schedule_figure(schedule_from_params(load("controller", args.controller_overrides)),
+                                    args.out / "lqr_schedule.png", (args.start_rpm, args.end_rpm)))
     data = {"modes": runs, "limit_m": limit, "plant_model": plant.str("model"), "namespace": ns,
             "valves": plant.str("loop.valves")}
     if "off" in runs and len(runs) > 1:
