@@ -172,12 +172,11 @@ def test_single_point_lqr_response_rises_above_off_past_10_krpm(table):
 
 @pytest.mark.xfail(strict=True, reason=(
     "model cannot meet it with J4's weights: steady 1X response of lqr_scheduled / off = 1.11 at 10,000, "
-    "1.34 at 11,000, 1.35 at 12,000 rpm (single-point LQR 1.15 / 1.30 / 1.30). Cause: not the design speed "
-    "(the film coefficients, and so the scheduled gains, change < 6 % over 0-12 krpm: |K| 0.696-0.732e6) "
-    "but the law: R1 weighs only the displacements of modes 1-2 and the integrals, the regulator raises the "
-    "first mode from 118/126 Hz to 145/151 Hz (zeta ~0.33) and adds a 28-35 Hz pair, so the 1X line at "
-    "167-200 Hz (10-12 krpm) meets a closed-loop dynamic stiffness below the free rotor's (which is past its "
-    "critical speeds, on its mass line)"))
+    "1.34 at 11,000, 1.35 at 12,000 rpm (single-point LQR 1.15 / 1.30 / 1.30). Cause, measured on the same "
+    "linear loop: not the design speed (the film coefficients, and so the scheduled gains, change < 6 % over "
+    "0-12 krpm: |K| 0.696-0.732e6) but the law's integral action (J4's R1 weights 25/25 on the error "
+    "integrals): the same scheduled gains with Ki = 0 give 0.76 / 0.99 / 1.07; the valves' lag adds ~10 % "
+    "(without valves 1.00 / 1.26 / 1.32)"))
 def test_scheduled_lqr_response_after_the_critical_speeds_not_above_off(table):
     """Must-show (issue 14): the scheduled LQR's vibration after the critical speeds no
     longer rises above the uncontrolled level (steady 1X response, 10,000 and 12,000 rpm)."""
@@ -298,7 +297,8 @@ def test_runup_single_point_lqr_above_off_past_10_krpm(runups):
     "model cannot meet it with J4's weights: run-up peak per 500 rpm, 10,000-12,000 rpm, lqr_scheduled "
     "3.69/3.69/3.64/3.42 um vs off 3.42/3.01/2.72/2.50 um (single-point LQR 3.99/3.85/3.64/3.39 um); "
     "the scheduled one is lower than the single-point one by up to 8 % but not below off: the cause is the "
-    "law, not the design speed (see test_scheduled_lqr_response_after_the_critical_speeds_not_above_off)"))
+    "law's integral action (J4's R1 on the error integrals) and the valves' lag, not the design speed "
+    "(test_scheduled_lqr_response_after_the_critical_speeds_not_above_off)"))
 def test_runup_scheduled_lqr_not_above_off_after_the_critical_speeds(runups):
     """Must-show (issue 14) on the run-up: after the critical speeds (9,000-12,000 rpm)
     the scheduled LQR's peak displacement is not above the uncontrolled one."""
