@@ -40,7 +40,9 @@ def test_no_private_module_or_name_of_another_package(graph: dict) -> None:
 
 
 def test_no_yaml_of_another_package_by_short_name(graph: dict) -> None:
-    assert not graph["short_name_yaml"], "\n".join(graph["short_name_yaml"])
+    assert not graph["short_name_yaml"], (
+        "name another package's parameter file as '<package>:<name>', e.g. load(\"agb_plant_sim:plant\"):\n"
+        + "\n".join(graph["short_name_yaml"]))
 
 
 def test_each_package_registers_its_config_folder() -> None:

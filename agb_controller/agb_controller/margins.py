@@ -113,7 +113,7 @@ def _valve_params(valve_params: Params | None = None):
         return ValveParams.from_params(valve_params)
     key = calibration_digest()
     if key not in _VALVES:
-        _VALVES[key] = ValveParams.from_params(load("valve"))
+        _VALVES[key] = ValveParams.from_params(load("agb_plant_sim:valve"))
     return _VALVES[key]
 
 
@@ -375,7 +375,7 @@ def speed_sweep(rpms, modes=CONTROLLERS, cp: Params | None = None, plant_params:
     full model (default the calibrated one). ``margins=False``: eigenvalues
     and pairs only (no frequency response)."""
     cp = cp if cp is not None else load("controller")
-    plant_params = plant_params if plant_params is not None else load("plant")
+    plant_params = plant_params if plant_params is not None else load("agb_plant_sim:plant")
     ts = cp.float("sample_time", positive=True)
     laws = {m: controller_factory(m, cp) for m in modes}
     rows = []
@@ -439,13 +439,13 @@ _RIGS: dict = {}
 def _rig_model(kx, ky, c, plant_params):
     from agb_plant_sim.rotor.rig import build_rig
     from agb_plant_sim.params import calibration_digest
-    p = plant_params if plant_params is not None else load("plant")
+    p = plant_params if plant_params is not None else load("agb_plant_sim:plant")
     key = (float(kx), float(ky), float(c), p.digest(), calibration_digest())
     if key not in _RIGS:
         ov = list(p.section("fe_linear").strings("rotor_overrides")) + [
             f"gas_bearing.support.kx={kx!r}", f"gas_bearing.support.ky={ky!r}",
             f"gas_bearing.support.cx={c!r}", f"gas_bearing.support.cy={c!r}"]
-        _RIGS[key] = build_rig(load("rotor", ov))
+        _RIGS[key] = build_rig(load("agb_plant_sim:rotor", ov))
     return _RIGS[key]
 
 
@@ -471,7 +471,7 @@ def robustness(rpms, samples: list[dict], modes=CONTROLLERS, cp: Params | None =
     per mode the smallest disk margin and first-pair damping over speeds, per
     sample, and the worst sample."""
     cp = cp if cp is not None else load("controller")
-    plant_params = plant_params if plant_params is not None else load("plant")
+    plant_params = plant_params if plant_params is not None else load("agb_plant_sim:plant")
     slopes = list(small_signal_slope()) if valve_slopes is None else list(valve_slopes)
     res = {m: {"disk_margin": [], "zeta_pair1": [], "growth": [], "stable": []} for m in modes}
     cases = []

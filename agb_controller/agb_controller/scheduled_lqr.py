@@ -214,7 +214,7 @@ def schedule_from_params(p: Params | None = None) -> Schedule:
     ov = s.get_any("plant_overrides", []) or []
     if not isinstance(ov, list) or not all(isinstance(x, str) for x in ov):
         raise ParamError(p.source, "lqr.plant_overrides", f"expected a list of KEY=VALUE strings, got {ov!r}")
-    plant = load("plant", ov)
+    plant = load("agb_plant_sim:plant", ov)
     rpms = sch.get_any("speeds_rpm", None)
     if not isinstance(rpms, list) or not rpms or not all(isinstance(v, (int, float)) for v in rpms):
         raise ParamError(p.source, "lqr_scheduled.speeds_rpm", f"expected a list of speeds [rpm], got {rpms!r}")

@@ -460,7 +460,7 @@ def cmd_margins(args) -> Result:
     from agb_controller import margins as M
     from agb_plant_sim.params import load
 
-    cp = load("controller", args.overrides)
+    cp = load("agb_controller:controller", args.overrides)
     names = _controller_list(args.controllers)
     speeds = _speeds(args.speeds)
     if not len(speeds) or speeds.max() > 12000.0 + 1e-9:
@@ -592,7 +592,7 @@ def cmd_schedule(args) -> Result:
     from agb_controller.scheduled_lqr import schedule_from_params
     from agb_plant_sim.params import ParamError, load
 
-    cp = load("controller", args.overrides)
+    cp = load("agb_controller:controller", args.overrides)
     try:
         sch = schedule_from_params(cp)
     except (ValueError, ParamError) as exc:

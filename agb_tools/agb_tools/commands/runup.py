@@ -87,7 +87,7 @@ def run(args) -> Result:
     if "lqr_scheduled" in modes:                  # issue 14: the schedule the run went through
         from agb_controller.scheduled_lqr import schedule_from_params
         from agb_tools.commands.control import schedule_figure
-        figs.append(schedule_figure(schedule_from_params(load("controller", args.controller_overrides)),
+        figs.append(schedule_figure(schedule_from_params(load("agb_controller:controller", args.controller_overrides)),
                                     args.out / "lqr_schedule.png", (args.start_rpm, args.end_rpm)))
     data = {"modes": runs, "limit_m": limit, "plant_model": plant.str("model"), "namespace": ns,
             "valves": plant.str("loop.valves")}
