@@ -117,7 +117,8 @@ def test_hammer_test_identified_offline_and_replayed_equals_online(tmp_path, ros
     ex = EventsExecutor(context=ros_context)
     plant = PlantNode(context=ros_context, namespace=ns, parameter_overrides=[
         Parameter("overrides", value=ov), Parameter("lockstep", value=False),
-        Parameter("steps_per_tick", value=10), Parameter("tick", value=0.002)])
+        Parameter("steps_per_tick", value=10), Parameter("tick", value=0.002),
+        Parameter("allowed_callers", value=["*"])])  # the probe calls trigger_impact (unauthenticated: anyone)
     dt = plant.dt
     rec = RecorderNode(bag=str(tmp_path / "hammer"), topics=["displacement", "speed", "impact_force"],
                        types={"displacement": "agb_msgs/msg/DiscDisplacement", "speed": "agb_msgs/msg/RotorSpeed",
@@ -151,7 +152,8 @@ def test_hammer_test_identified_offline_and_replayed_equals_online(tmp_path, ros
         plant.sim.set_speed(w, 0.0)                            # the drive (no run-up node in this test)
         spin_until(lambda: plant.sim.omega == w)
         steps(1500)                                            # settle the unbalance response (0.3 s)
-        ident = IdentifierNode(context=ros_context, namespace=ns)
+        ident = IdentifierNode(context=ros_context, namespace=ns,
+                               parameter_overrides=[Parameter("allowed_callers", value=["*"])])
         ex.add_node(ident)
         nodes.append(ident)
         spin_until(lambda: run.service_is_ready() and len(ident.disp) > 0)
@@ -185,7 +187,8 @@ def test_hammer_test_identified_offline_and_replayed_equals_online(tmp_path, ros
     np.testing.assert_allclose(off_z, on.damping_ratio, rtol=1e-2)
     # replayed from where the online identifier's buffer began, into a fresh identifier
     ex2 = EventsExecutor(context=ros_context)
-    fresh = IdentifierNode(context=ros_context, namespace="/idp")
+    fresh = IdentifierNode(context=ros_context, namespace="/idp",
+                           parameter_overrides=[Parameter("allowed_callers", value=["*"])])
     probe2 = Node("probe2", context=ros_context, namespace="/idp")
     run2 = probe2.create_client(RunIdentification, "run_identification")
     for n in (fresh, probe2):

@@ -73,7 +73,7 @@ class _Probe:
 
 def test_identifier_answers_with_the_model_modes(executor, ros_context):
     from agb_identification.identifier_node import IdentifierNode
-    node = IdentifierNode(context=ros_context)
+    node = IdentifierNode(context=ros_context, parameter_overrides=[Parameter("allowed_callers", value=["*"])])
     p = _Probe(executor, ros_context, node)
     w = 3000 * math.pi / 30
     y, angle, force, _ = _stream(w)
@@ -94,7 +94,7 @@ def test_identifier_answers_with_the_model_modes(executor, ros_context):
 
 def test_missing_records_give_a_clear_error_and_nothing_is_lost(executor, ros_context):
     from agb_identification.identifier_node import IdentifierNode
-    node = IdentifierNode(context=ros_context)
+    node = IdentifierNode(context=ros_context, parameter_overrides=[Parameter("allowed_callers", value=["*"])])
     p = _Probe(executor, ros_context, node)
     resp = p.run()
     assert not resp.success and "no displacement" in resp.message
@@ -128,8 +128,9 @@ def test_with_plant_node_and_trigger_impact(executor, ros_context):
           "equivalent_2dof.damping_ratio_y=0.05"]
     plant = PlantNode(context=ros_context, parameter_overrides=[
         Parameter("overrides", value=ov), Parameter("lockstep", value=False),
-        Parameter("steps_per_tick", value=10), Parameter("tick", value=0.002)])
-    ident = IdentifierNode(context=ros_context)
+        Parameter("steps_per_tick", value=10), Parameter("tick", value=0.002),
+        Parameter("allowed_callers", value=["*"])])  # the probe calls trigger_impact (unauthenticated: anyone)
+    ident = IdentifierNode(context=ros_context, parameter_overrides=[Parameter("allowed_callers", value=["*"])])
     probe = Node("probe", context=ros_context)
     hit = probe.create_client(TriggerImpact, "trigger_impact")
     run = probe.create_client(RunIdentification, "run_identification")

@@ -52,15 +52,24 @@ def test_publish_and_receive(name, executor, ros_context):
 def test_set_controller_mode_service(executor, ros_context):
     from agb_controller.controller_node import ControllerNode
     from agb_msgs.srv import SetControllerMode
-    ctrl = ControllerNode(context=ros_context)
+    from rclpy.parameter import Parameter
+
+    from agb_msgs.msg import LoopTag
+    # unauthenticated loop (no key): callers are the paired run-up node or allowed_callers
+    ctrl = ControllerNode(context=ros_context, parameter_overrides=[
+        Parameter("allowed_callers", value=["00000000000000ab"])])
     client_node = Node("client", context=ros_context)
     cli = client_node.create_client(SetControllerMode, "set_mode")
     executor.add_node(ctrl)
     executor.add_node(client_node)
     assert executor.spin_until(cli.service_is_ready, 5.0)
-    fut = cli.call_async(SetControllerMode.Request(mode="p"))
+    fut = cli.call_async(SetControllerMode.Request(mode="p"))            # a stray caller
+    assert executor.spin_until(fut.done, 5.0)
+    assert not fut.result().success and "allowed_callers" in fut.result().message and ctrl.mode == "pid"
+    me = LoopTag(sender=0xAB)
+    fut = cli.call_async(SetControllerMode.Request(mode="p", tag=me))
     assert executor.spin_until(fut.done, 5.0)
     assert fut.result().success and fut.result().previous_mode == "pid" and ctrl.mode == "p"
-    fut = cli.call_async(SetControllerMode.Request(mode="warp"))
+    fut = cli.call_async(SetControllerMode.Request(mode="warp", tag=me))
     assert executor.spin_until(fut.done, 5.0)
     assert not fut.result().success and "warp" in fut.result().message and ctrl.mode == "p"

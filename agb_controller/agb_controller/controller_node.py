@@ -9,7 +9,10 @@
 * service ``set_mode`` (agb_msgs/SetControllerMode): off | p | pid | lqr |
   pid_retuned | lqr_scheduled; the ROS parameter ``mode`` does the same
   (``ros2 param set``, ``set_parameters``). A switch is bumpless: the new
-  controller starts from the last command (``bumpless`` of pid.py / lqr.py);
+  controller starts from the last command (``bumpless`` of pid.py / lqr.py).
+  Served only for the paired run-up node or a sender in ``allowed_callers``;
+  with a loop key only for requests signed with it, and the parameter is then
+  read-only from outside (loop_link.CallGuard, README threat model);
 * subscribes ``speed`` (agb_msgs/RotorSpeed) of its plant: the measured speed
   schedules ``lqr_scheduled`` (scheduled_lqr.py).
 
@@ -40,7 +43,7 @@ from agb_controller.pid import MODES, build_controller
 from agb_msgs.msg import ControllerStatus, DiscDisplacement, PlantStatus, RotorSpeed, ValveCommand
 from agb_msgs.srv import SetControllerMode
 from agb_plant_sim.diagnostics import ERROR, WARN, Check, Diagnostics
-from agb_plant_sim.loop_link import LoopLink
+from agb_plant_sim.loop_link import CallGuard, LoopLink
 from agb_plant_sim.ros_common import (STATE_PUB, STATE_SUB, STREAM_PUB, STREAM_SUB, Spec, declare_params,
                                       load_node_params, run_node)
 
@@ -92,6 +95,10 @@ class ControllerNode(Node):
         self.link = LoopLink(self, "controller", upstream_role="plant",
                              outputs=[(self.pub_cmd, ("valve", "plant"))])
         self.link.on_session = self._on_session
+        # set_mode: the paired run-up node, an allowed caller, or with a loop key a key holder
+        self.calls = CallGuard(self, session=lambda: self.link.session,
+                               trusted=lambda: [p.sender for p in self.link.peers_in_session("runup")],
+                               auth=self.link.auth, guard=self.link.guard)
         self.create_timer(min(self.watchdog / 2, 0.05), self._on_timer)
         self.diagnostics = Diagnostics(self, "controller", self.health, DIAGNOSTICS)
 
@@ -100,7 +107,8 @@ class ControllerNode(Node):
         return {"mode": self.mode, "step": max(self.last_step, 0), "measurements": self.count,
                 "rejected_measurements": self.rejected, "duplicate_measurements": self.duplicates,
                 "stale_measurements": self.stale, "foreign_messages": self.link.foreign,
-                "refused_calls": self.refused, "saturated": bool(any(self.ctrl.saturated)),
+                "refused_calls": self.refused + (self.calls.refused if hasattr(self, "calls") else 0),
+                "saturated": bool(any(self.ctrl.saturated)),
                 "watchdog_tripped": self.tripped, "actuator_lost": self.actuator_lost}
 
     # -- parameters and mode ---------------------------------------------------
@@ -113,7 +121,7 @@ class ControllerNode(Node):
         self.ctrl, self.mode = ctrl, mode
 
     def _on_speed(self, msg: RotorSpeed) -> None:
-        if not self.link.accepts(msg.tag):
+        if not self.link.accepts(msg, "speed"):
             return
         self.omega = float(msg.omega)
         if hasattr(self.ctrl, "set_speed"):
@@ -124,8 +132,14 @@ class ControllerNode(Node):
 
     def _on_set_mode(self, req, resp):
         resp.previous_mode = self.mode
+        why = self.calls.check(req, "set_mode")
+        if why:
+            resp.success, resp.message = False, f"refused: {why}"
+            self._publish_status()
+            return resp
         from rclpy.parameter import Parameter
-        res = self.set_parameters([Parameter("mode", value=req.mode)])[0]
+        with self.calls.internal():
+            res = self.set_parameters([Parameter("mode", value=req.mode)])[0]
         resp.success = res.successful
         resp.message = f"mode {req.mode}" if res.successful else res.reason
         if res.successful:
@@ -150,13 +164,13 @@ class ControllerNode(Node):
         return self.link.foreign
 
     def _on_measurement(self, msg: DiscDisplacement) -> None:
-        if not self.link.accepts(msg.tag):
+        if not self.link.accepts(msg, "displacement"):
             return
         k = msg.step
         if k <= self.last_step:
             if k == self.last_step and self._last_cmd is not None:
                 self.duplicates += 1
-                self.pub_cmd.publish(self._last_cmd)
+                self.link.publish(self.pub_cmd, self._last_cmd)
             else:
                 self.stale += 1
                 self.get_logger().warning(f"dropped a measurement of step {k} (already at {self.last_step}; "
@@ -185,7 +199,7 @@ class ControllerNode(Node):
                     self._publish_status()
         cmd = ValveCommand(step=k, ux=float(self.u[0]), uy=float(self.u[1]), tag=self.link.tag)
         cmd.header = msg.header
-        self.pub_cmd.publish(cmd)
+        self.link.publish(self.pub_cmd, cmd)
         self._last_cmd = cmd
         self.last_step, self.last_header = k, msg.header
         self.count += 1
@@ -195,6 +209,8 @@ class ControllerNode(Node):
     def _on_plant_status(self, msg: PlantStatus) -> None:
         if msg.tag.session != self.link.session or msg.tag.sender != self.link.upstream or not self.link.session:
             return                        # another plant's status: not ours to act on
+        if not self.link.verify(msg, "plant_status"):
+            return                        # a forged or replayed status (keyed loop): counted
         lost = msg.state == "degraded"
         if lost != self.actuator_lost:
             self.actuator_lost = lost
@@ -231,10 +247,10 @@ class ControllerNode(Node):
                               duplicate_measurements=min(self.duplicates, _U32),
                               stale_measurements=min(self.stale, _U32),
                               foreign_messages=min(self.link.foreign, _U32),
-                              refused_calls=min(self.refused, _U32), tag=self.link.tag)
+                              refused_calls=min(self.refused + self.calls.refused, _U32), tag=self.link.tag)
         if self.last_header is not None:
             st.header = self.last_header
-        self.pub_status.publish(st)
+        self.link.publish(self.pub_status, st)
         self.diagnostics.update()
 
 

@@ -134,6 +134,9 @@ class IdentifierNode(Node):
             self._subs[topic] = self.create_subscription(mtype, topic, partial(self._drain, topic, cb),
                                                          RECORD_QOS)
         self.create_service(RunIdentification, "run_identification", self._on_run)
+        # run_identification: an allowed caller, or with a loop key a key holder (README threat model)
+        from agb_plant_sim.loop_link import CallGuard
+        self.calls = CallGuard(self, session=lambda: self.session or 0)
         self.diagnostics = Diagnostics(self, "identifier", self.health, DIAGNOSTICS)
 
     def health(self) -> dict:
@@ -331,6 +334,10 @@ class IdentifierNode(Node):
         return msg, res, steps
 
     def _on_run(self, req, resp):
+        why = self.calls.check(req, "run_identification")
+        if why:
+            resp.success, resp.message = False, f"refused: {why}"
+            return resp
         try:
             est, res, steps = self.identify(float(req.window))
         except IdentificationError as exc:

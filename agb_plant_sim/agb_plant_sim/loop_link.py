@@ -29,17 +29,34 @@ peer in its session (:meth:`LoopLink.accepts`); anything else is dropped and
 counted (``foreign``), with a rate-limited warning. A paired peer that stays
 silent for ``repair_after`` seconds (killed) may be replaced by a new peer
 of the same role (restarted).
+
+Authentication (loop_auth.py): with a per-run key (ROS parameter
+``loop_key_file``, else the environment variable ``AGB_LOOP_KEY_FILE``; a
+file of mode 0600, ``agb key new``; ``agb runup`` makes one per run) every
+message a node sends is signed (:meth:`LoopLink.publish`: ``tag.mac``) and
+every message it takes, ``loop_peers`` included, must carry a valid MAC over
+its topic, ids and payload and be newer than the last one of its sender on
+that topic; others are dropped and counted in ``foreign`` like unpaired ones
+(:attr:`LoopLink.rejected_by` says why). Without a key the loop is
+*unauthenticated*: pairing by the tags alone (which anyone in the domain can
+read and copy); the node says so once at start.
 """
 from __future__ import annotations
 
+import os
 import secrets
 import time
 from dataclasses import dataclass
 
 from agb_msgs.msg import LoopPeer, LoopTag
+from agb_plant_sim.loop_auth import KeyError_, LoopAuth, ReplayGuard, order_of, read_key
+from agb_plant_sim.params import ParamError
 from agb_plant_sim.ros_common import STATE_PUB, STATE_SUB
 
-__all__ = ["LoopLink", "Peer", "new_id", "ROLES"]
+#: environment variable naming the loop key file when the node has no ``loop_key_file`` parameter
+KEY_ENV = "AGB_LOOP_KEY_FILE"
+
+__all__ = ["CallGuard", "LoopLink", "Peer", "new_id", "ROLES", "KEY_ENV", "load_loop_key"]
 
 ROLES = ("plant", "controller", "valve", "runup", "recorder")
 
@@ -61,6 +78,27 @@ class Peer:
     seen: float
 
 
+def load_loop_key(node) -> tuple[bytes | None, str]:
+    """The node's loop key and where it came from: ROS parameter
+    ``loop_key_file`` (declared here if needed), else ``$AGB_LOOP_KEY_FILE``;
+    (None, "") without either. A bad file is a ParamError (one line)."""
+    if not node.has_parameter("loop_key_file"):
+        from rcl_interfaces.msg import ParameterDescriptor
+        node.declare_parameter("loop_key_file", "", ParameterDescriptor(
+            description="file with the run's loop key (hex, mode 0600); empty: $AGB_LOOP_KEY_FILE, "
+                        "else the loop is unauthenticated", read_only=True))
+    path = node.get_parameter("loop_key_file").value or ""
+    src = "parameter loop_key_file"
+    if not path:
+        path, src = os.environ.get(KEY_ENV, ""), KEY_ENV
+    if not path:
+        return None, ""
+    try:
+        return read_key(path), f"{src} ({path})"
+    except KeyError_ as exc:
+        raise ParamError(f"node {node.get_fully_qualified_name()}", src, str(exc)) from None
+
+
 def _fqn(ns: str, name: str) -> str:
     return f"{ns.rstrip('/')}/{name}"
 
@@ -79,6 +117,18 @@ class LoopLink:
                  session: int = 0, repair_after: float = 2.0):
         if role not in ROLES:
             raise ValueError(f"unknown loop role {role!r}")
+        key, source = load_loop_key(node)
+        self.auth = LoopAuth(key) if key is not None else None
+        self.guard = ReplayGuard()
+        self.rejected_by = {"pairing": 0, "signature": 0, "replay": 0}
+        self._topics: dict[str, str] = {}
+        self._pub_topics: dict = {}
+        if self.auth is not None:
+            node.get_logger().info(f"loop authenticated: key from {source}")
+        else:
+            node.get_logger().info("loop UNAUTHENTICATED (no loop_key_file / $AGB_LOOP_KEY_FILE): "
+                                   "peers are told apart by their tags only, which any node in the "
+                                   "domain can copy (README threat model)")
         self.node, self.role, self.upstream_role = node, role, upstream_role
         self.sender = new_id()
         self.session = session
@@ -113,11 +163,13 @@ class LoopLink:
                        waiting=self.waiting)
         msg.header.stamp = self.node.get_clock().now().to_msg()
         msg.tag = LoopTag(sender=self.sender, session=self.session)
-        self._pub.publish(msg)
+        self.publish(self._pub, msg)
 
     def _on_peer(self, msg: LoopPeer) -> None:
         t = msg.tag
         if t.sender == self.sender:
+            return
+        if self.auth is not None and not self.verify(msg, "loop_peers"):
             return
         now = time.monotonic()
         self.peers[t.sender] = Peer(msg.role, msg.node, msg.state, t.sender, t.session, msg.upstream,
@@ -193,27 +245,183 @@ class LoopLink:
                 return w
         return ""
 
+    # -- authentication ---------------------------------------------------------
+    @property
+    def authenticated(self) -> bool:
+        return self.auth is not None
+
+    def topic(self, name: str) -> str:
+        """``name`` resolved in the node's namespace (remappings applied), cached."""
+        t = self._topics.get(name)
+        if t is None:
+            t = self._topics[name] = self.node.resolve_topic_name(name)
+        return t
+
+    def sign(self, msg, topic: str) -> None:
+        """Set ``msg.tag.mac`` for ``topic`` (relative or resolved name) when keyed."""
+        if self.auth is not None:
+            self.auth.sign(self.topic(topic), msg)
+
+    def publish(self, pub, msg) -> None:
+        """Sign ``msg`` for ``pub``'s topic (when keyed) and publish it. Sign
+        right before publishing: messages often share the node's tag object."""
+        if self.auth is not None:
+            t = self._pub_topics.get(pub)
+            if t is None:                       # Publisher.topic_name asks rcl each time: cached
+                t = self._pub_topics[pub] = pub.topic_name
+            self.auth.sign(t, msg)
+        pub.publish(msg)
+
+    def verify(self, msg, topic: str) -> bool:
+        """True without a key; with one, True for a message with a valid MAC
+        for ``topic`` that is newer than the last of its sender there. Else
+        counted as foreign (signature or replay) and False."""
+        if self.auth is None:
+            return True
+        t = self.topic(topic)
+        tag = msg.tag
+        if not self.auth.verify(t, msg):
+            self.reject(f"{t}: {'unsigned' if tag.mac == 0 else 'bad signature'}, sender {tag.sender:016x}",
+                        "signature")
+            return False
+        if not self.guard.fresh(t, tag.sender, tag.session, order_of(msg), tag.mac):
+            self.reject(f"{t}: replayed or out of order, sender {tag.sender:016x}", "replay")
+            return False
+        return True
+
     # -- pairing on the data path ---------------------------------------------
-    def accepts(self, tag) -> bool:
-        """True for a message of this session from the paired upstream peer;
-        otherwise it is counted in ``foreign`` (and a warning is logged, at
-        most once a second)."""
-        if tag.session == self.session and tag.sender == self.upstream and self.session:
-            self.last_accept = time.monotonic()
-            return True
-        self.reject(f"session {tag.session:016x}, sender {tag.sender:016x}")
-        return False
+    def accepts(self, msg, topic: str | None = None) -> bool:
+        """True for a message (or tag) of this session from the paired upstream
+        peer, and with a key for a message of ``topic`` that :meth:`verify`
+        accepts; otherwise it is counted in ``foreign`` (and a warning is
+        logged, at most once a second). With a key, a bare tag or no topic is
+        refused: there is nothing to check the signature of."""
+        tag = getattr(msg, "tag", msg)
+        if not (tag.session == self.session and tag.sender == self.upstream and self.session):
+            self.reject(f"session {tag.session:016x}, sender {tag.sender:016x}")
+            return False
+        if self.auth is not None and (topic is None or tag is msg or not self.verify(msg, topic)):
+            if topic is None or tag is msg:
+                self.reject("no message to check the signature of", "signature")
+            return False
+        self.last_accept = time.monotonic()
+        return True
 
-    def in_session(self, tag, sender: int) -> bool:
-        """True for a message of this session from ``sender`` (e.g. the paired
-        run-up node), else counted as foreign."""
-        if tag.session == self.session and tag.sender == sender and self.session and sender:
-            return True
-        self.reject(f"session {tag.session:016x}, sender {tag.sender:016x}")
-        return False
+    def in_session(self, msg, sender: int, topic: str | None = None) -> bool:
+        """True for a message (or tag) of this session from ``sender`` (e.g. the
+        paired run-up node), with a key also verified (:meth:`verify`), else
+        counted as foreign."""
+        tag = getattr(msg, "tag", msg)
+        if not (tag.session == self.session and tag.sender == sender and self.session and sender):
+            self.reject(f"session {tag.session:016x}, sender {tag.sender:016x}")
+            return False
+        if self.auth is not None and (topic is None or tag is msg):
+            self.reject("no message to check the signature of", "signature")
+            return False
+        return self.auth is None or self.verify(msg, topic)
 
-    def reject(self, what: str) -> None:
+    def reject(self, what: str, why: str = "pairing") -> None:
         self.foreign += 1
+        self.rejected_by[why] = self.rejected_by.get(why, 0) + 1
         self.node.get_logger().warning(
             f"dropped a message from outside the loop ({what}; {self.foreign} so far)",
             throttle_duration_sec=1.0)
+
+
+class CallGuard:
+    """Who may call a node's services (and publish its ``impact``), and who may
+    change its parameters at run time.
+
+    * With a loop key: a request must carry a valid MAC for the resolved
+      service name (:func:`agb_plant_sim.loop_auth.sign_request`: the caller
+      holds the key), name the current session when the node follows one, and
+      not have been seen before (a replayed request is refused). Runtime
+      parameter changes from outside the process (``ros2 param set``) are
+      refused: the keyed loop is driven through its signed services only.
+    * Without a key: the request's tag must name the current session and a
+      trusted sender: the paired run-up node (``trusted()``) or an id in the
+      ROS parameter ``allowed_callers`` (hex); ``'*'`` there lets anyone call
+      (the behaviour before issue 16; tags can be copied by anyone in the domain).
+
+    ``check(req, name)`` returns '' when allowed, else the reason (counted in
+    ``refused``, logged rate-limited).
+    """
+
+    def __init__(self, node, session=lambda: 0, trusted=lambda: (), key: bytes | None = None,
+                 auth=None, guard=None):
+        from rcl_interfaces.msg import ParameterDescriptor
+        self.node = node
+        self.session, self.trusted = session, trusted
+        if auth is None:
+            key = load_loop_key(node)[0] if key is None else key
+            auth = LoopAuth(key) if key is not None else None
+        self.auth, self.guard = auth, guard if guard is not None else ReplayGuard()
+        if not node.has_parameter("allowed_callers"):
+            node.declare_parameter("allowed_callers", [""], ParameterDescriptor(
+                description="without a loop key: sender ids (hex) allowed to call the services besides "
+                            "the paired run-up node; '*' = anyone in the domain", read_only=True))
+        allowed = [a.strip().lower() for a in node.get_parameter("allowed_callers").value if a.strip()]
+        self.anyone = "*" in allowed
+        try:
+            self.allowed = {int(a, 16) for a in allowed if a != "*"}
+        except ValueError:
+            raise ParamError(f"node {node.get_fully_qualified_name()}", "parameter allowed_callers",
+                             f"expected hex sender ids or '*', got {allowed}") from None
+        self.refused = 0
+        self._internal = False
+        if self.auth is not None:
+            node.add_on_set_parameters_callback(self._on_set_parameters)
+
+    def internal(self):
+        """Context for the node's own parameter changes (e.g. set_mode)."""
+        guard = self
+
+        class _Ctx:
+            def __enter__(self):
+                guard._internal = True
+
+            def __exit__(self, *exc):
+                guard._internal = False
+        return _Ctx()
+
+    def _on_set_parameters(self, params):
+        from rcl_interfaces.msg import SetParametersResult
+        if self._internal:
+            return SetParametersResult(successful=True)
+        self.refused += 1
+        return SetParametersResult(successful=False, reason=(
+            "the loop is keyed (README threat model): its parameters are read-only while it runs; "
+            "use its signed services"))
+
+    def check(self, req, name: str) -> str:
+        why = self._why(req, name)
+        if why:
+            self.refused += 1
+            self.node.get_logger().warning(f"refused {name}: {why} ({self.refused} refused so far)",
+                                           throttle_duration_sec=1.0)
+        return why
+
+    def _why(self, req, name: str) -> str:
+        tag = req.tag
+        session = self.session() or 0
+        if self.auth is not None:
+            service = self.node.resolve_service_name(name) if hasattr(self.node, "resolve_service_name") \
+                else self.node.resolve_topic_name(name)
+            if tag.mac == 0:
+                return "unsigned request: this loop is keyed, only holders of its key may call it"
+            if not self.auth.verify(service, req):
+                return "bad signature: not signed with this run's key for this service"
+            if session and tag.session != session:
+                return f"request for session {tag.session:016x}, this run is {session:016x}"
+            if not self.guard.fresh(service, tag.sender, tag.session, order_of(req), tag.mac):
+                return "replayed request"
+            return ""
+        if self.anyone:
+            return ""
+        if session and tag.session != session:
+            return (f"caller {tag.sender:016x} names session {tag.session:016x}, this run is {session:016x} "
+                    "(unauthenticated loop: allowed are the paired run-up node and allowed_callers)")
+        if tag.sender and (tag.sender in self.allowed or tag.sender in set(self.trusted())):
+            return ""
+        return (f"caller {tag.sender:016x} is neither the paired run-up node nor in allowed_callers "
+                "(unauthenticated loop; README threat model)")

@@ -20,6 +20,13 @@ Topics (relative names; put the node in a namespace such as ``/agb``):
   (agb_msgs/SpeedCommand) and ``impact`` (agb_msgs/ImpactForce);
 * service ``trigger_impact`` (agb_msgs/TriggerImpact): half-sine hammer pulse.
 
+Who may drive it (README "Start-up, pairing and threat model"): loop input
+only from the paired peer, speed commands only from the paired run-up node,
+``impact`` and ``trigger_impact`` only from the paired run-up node or a sender
+in ``allowed_callers``; with a loop key (``loop_key_file``) every message and
+request must also carry a valid, fresh MAC (loop_link.py, loop_auth.py).
+Refused calls are answered with the reason and counted (``refused_calls``).
+
 Start-up (loop_link.py): the plant draws the run's session id, announces
 itself on ``loop_peers`` and publishes the measurement of step 0 only when
 its loop is complete: a valve node paired with a controller paired with
@@ -59,7 +66,7 @@ from agb_msgs.msg import (BearingState, DiscDisplacement, ImpactForce, PlantStat
                           ValveCommand, ValveState)
 from agb_msgs.srv import TriggerImpact
 from agb_plant_sim.diagnostics import ERROR, WARN, Check, Diagnostics
-from agb_plant_sim.loop_link import ROLES, LoopLink, new_id
+from agb_plant_sim.loop_link import ROLES, CallGuard, LoopLink, new_id
 from agb_plant_sim.plant import PlantSimulation, valve_params
 from agb_plant_sim.ros_common import (COMMAND_SUB, EVENT_PUB, EVENT_SUB, STATE_PUB, STREAM_PUB, STREAM_SUB, Spec,
                                       declare_params, load_node_params, run_node, stamp)
@@ -130,7 +137,6 @@ class PlantNode(Node):
         self.stale_inputs = 0
         self.rejected_speed = 0
         self.rejected_impacts = 0
-        self.refused_calls = 0
         self.overruns = 0                          # ticks whose stepping took longer than the tick
         self.state = "waiting"
         self.holding = False
@@ -162,6 +168,11 @@ class PlantNode(Node):
                                       (self.pub_bearing, ()), (self.pub_force, ())],
                              session=new_id())
         self.link.on_paired = self._on_paired
+        # who may hit the disc (trigger_impact, impact): the paired run-up node, an allowed
+        # caller, or with a loop key a holder of the key (loop_link.CallGuard)
+        self.calls = CallGuard(self, session=lambda: self.link.session,
+                               trusted=lambda: [self._runup_sender()] if self._runup_sender() else [],
+                               auth=self.link.auth, guard=self.link.guard)
         self.tick = v["tick"]
         self.create_timer(v["tick"], self._on_tick)
         self.diagnostics = Diagnostics(self, "plant", self.health, DIAGNOSTICS, hardware_id=self.sim.model_name)
@@ -174,7 +185,8 @@ class PlantNode(Node):
                 "foreign_messages": self.link.foreign, "rejected_speed_commands": self.rejected_speed,
                 "rejected_impacts": self.rejected_impacts, "refused_calls": self.refused_calls,
                 "overruns": self.overruns, "degraded": self.state == "degraded", "at_bias": self.at_bias,
-                "touchdown": bool(self.sim.touchdown)}
+                "touchdown": bool(self.sim.touchdown),
+                "loop_authenticated": self.link.authenticated}   # False: no loop key (README threat model)
 
     # -- runtime parameter changes ---------------------------------------------------
     def _set_timeout(self, v: float) -> None:
@@ -189,6 +201,12 @@ class PlantNode(Node):
     @property
     def foreign(self) -> int:
         return self.link.foreign
+
+    @property
+    def refused_calls(self) -> int:
+        """Service calls (and runtime parameter changes of a keyed loop) refused."""
+        calls = getattr(self, "calls", None)
+        return calls.refused if calls is not None else 0
 
     # -- start-up ----------------------------------------------------------------
     def _gate(self) -> str:
@@ -247,7 +265,7 @@ class PlantNode(Node):
 
     # -- inputs ----------------------------------------------------------------------
     def _on_valve_state(self, msg: ValveState) -> None:
-        if not self.link.accepts(msg.tag):
+        if not self.link.accepts(msg, "valve_state"):
             return
         u = np.asarray(msg.effective_voltage, float)
         if not (np.all(np.isfinite(u)) and np.all(u >= 0.0) and np.all(u <= self.u_max)):
@@ -261,7 +279,7 @@ class PlantNode(Node):
         self._answered(msg.step)
 
     def _on_command(self, msg: ValveCommand) -> None:
-        if not self.link.accepts(msg.tag):
+        if not self.link.accepts(msg, "valve_command"):
             return
         u = np.array([msg.ux, msg.uy])
         if not np.all(np.isfinite(u)):
@@ -299,7 +317,7 @@ class PlantNode(Node):
         if t.session == self.link.session and not self._runup_sender() and len(self._pending_speed) < 8:
             self._pending_speed[t.sender] = msg     # its run-up node's announcement is on the way
             return
-        if self.link.in_session(t, self._runup_sender()):
+        if self.link.in_session(msg, self._runup_sender(), "speed_command"):
             self._apply_speed(msg)
 
     def _apply_speed(self, msg: SpeedCommand) -> None:
@@ -333,13 +351,36 @@ class PlantNode(Node):
         self.impact = (self.sim.k, n, np.array([fx, fy]))
         return None
 
+    def _impact_allowed(self, msg: ImpactForce) -> bool:
+        t, link = msg.tag, self.link
+        if link.auth is not None:
+            if not link.verify(msg, "impact"):
+                return False
+            if t.session != link.session:
+                link.reject(f"impact for session {t.session:016x}", "pairing")
+                return False
+            return True
+        if self.calls.anyone or (t.session == link.session and link.session and t.sender
+                                 and (t.sender in self.calls.allowed or t.sender == self._runup_sender())):
+            return True
+        link.reject(f"impact from {t.sender:016x}, session {t.session:016x}: neither the paired run-up node "
+                    "nor in allowed_callers")
+        return False
+
     def _on_impact(self, msg: ImpactForce) -> None:
         # a single-sample force of the given size (for an external hammer model)
+        if not self._impact_allowed(msg):
+            return
         err = self._start_impact(msg.fx, msg.fy, self.dt)
         if err:
             self.get_logger().warning(err, throttle_duration_sec=1.0)
 
     def _on_trigger(self, req, resp):
+        why = self.calls.check(req, "trigger_impact")
+        if why:
+            self._publish_status()
+            resp.accepted, resp.message = False, f"refused: {why}"
+            return resp
         err = self._start_impact(req.fx, req.fy, req.duration)
         resp.accepted = err is None
         resp.message = err or f"impact of ({req.fx}, {req.fy}) N over {req.duration} s at step {self.sim.k}"
@@ -425,7 +466,7 @@ class PlantNode(Node):
         msg = ImpactForce(step=self.sim.k, fx=float(f[0]), fy=float(f[1]), tag=self.link.tag)
         msg.header.stamp = stamp(self.sim.k * self.dt)
         msg.header.frame_id = "disc"
-        self.pub_force.publish(msg)
+        self.link.publish(self.pub_force, msg)
 
     def _publish_status(self) -> None:
         st = PlantStatus(step=self.sim.k, state=self.state, valve_source=self.valve_source,
@@ -435,9 +476,9 @@ class PlantNode(Node):
                          stale_inputs=min(self.stale_inputs, _U32), foreign_messages=min(self.link.foreign, _U32),
                          rejected_speed_commands=min(self.rejected_speed, _U32),
                          rejected_impacts=min(self.rejected_impacts, _U32),
-                         refused_calls=min(self.refused_calls, _U32), tag=self.link.tag)
+                         refused_calls=min(self.calls.refused, _U32), tag=self.link.tag)
         st.header.stamp = stamp(self.sim.k * self.dt)
-        self.pub_status.publish(st)
+        self.link.publish(self.pub_status, st)
         diag = getattr(self, "diagnostics", None)
         if diag is not None:
             diag.update()
@@ -451,8 +492,8 @@ class PlantNode(Node):
         d.header.frame_id = "disc"
         s = RotorSpeed(step=m["step"], omega=m["omega"], angle=m["angle"], tag=tag)
         s.header.stamp = t
-        self.pub_speed.publish(s)
-        self.pub_disp.publish(d)
+        self.link.publish(self.pub_speed, s)
+        self.link.publish(self.pub_disp, d)
         if self.clock_every > 0 and m["step"] % self.clock_every == 0:
             self.pub_clock.publish(Clock(clock=t))
         if self.bearing_every > 0 and m["step"] % self.bearing_every == 0:
@@ -461,7 +502,7 @@ class PlantNode(Node):
                 msg = BearingState(step=m["step"], tag=tag, **b)
                 msg.header.stamp = t
                 msg.header.frame_id = "gas_bearing"
-                self.pub_bearing.publish(msg)
+                self.link.publish(self.pub_bearing, msg)
 
     def _pending(self) -> None:
         """Speed commands that came before their run-up node's announcement:
@@ -471,7 +512,7 @@ class PlantNode(Node):
             return
         for sender, msg in list(self._pending_speed.items()):
             del self._pending_speed[sender]
-            if self.link.in_session(msg.tag, runup):
+            if self.link.in_session(msg, runup, "speed_command"):
                 self._apply_speed(msg)
 
 

@@ -105,14 +105,14 @@ class ValveNode(Node):
         return self.link.foreign
 
     def _on_command(self, msg: ValveCommand) -> None:
-        if not self.link.accepts(msg.tag):
+        if not self.link.accepts(msg, "valve_command"):
             return
         self.commands_received += 1
         k = msg.step
         if k <= self.last_step:
             if k == self.last_step and self._last_out is not None:
                 self.duplicates += 1                  # answered again, model not stepped twice
-                self.pub.publish(self._last_out)
+                self.link.publish(self.pub, self._last_out)
             else:
                 self.stale += 1
                 self.get_logger().warning(f"dropped a command for step {k} (already at {self.last_step}; "
@@ -142,7 +142,7 @@ class ValveNode(Node):
             out.header.stamp = msg.header.stamp
         self.last_step = k
         self._last_out = out
-        self.pub.publish(out)
+        self.link.publish(self.pub, out)
 
 
 def main(args=None) -> int:

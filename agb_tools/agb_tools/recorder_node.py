@@ -16,6 +16,14 @@ logged (throttled), counted, published on ``/diagnostics``
 (``diagnostic_msgs/DiagnosticArray``, status ``recorder``: received and lost
 per topic; WARN while samples are being lost, agb_plant_sim/diagnostics.py) and written into the bag's ``metadata.yaml`` (``custom_data``
 ``agb.loop_checks``), where ``agb bag info`` shows it.
+
+Authentication (loop_link.py, loop_auth.py): with a loop key (ROS parameter
+``loop_key_file`` or ``$AGB_LOOP_KEY_FILE``) an agb message (one with a
+``tag``) is recorded only if its MAC is valid for its topic and it is newer
+than its sender's last one there; forged, unsigned and replayed messages are
+dropped and counted (``rejected`` per topic, ``foreign`` in total, in
+``/diagnostics``). The hot loop types are checked on the bytes (CDR tail),
+the rest decoded first. Without a key everything received is recorded.
 """
 from __future__ import annotations
 
@@ -74,19 +82,21 @@ class RecorderNode(Node):
         # an in-process owner may pass the simulation's own step time instead
         self.stamp_fn = stamp_fn or (lambda: self.get_clock().now().nanoseconds)
         self.lost_events = 0
+        self.rejected: dict[str, int] = {}
         self._subs = {}
+        # start-up handshake (agb_plant_sim/loop_link.py): ready once every wanted
+        # topic is subscribed, so a plant that waits for the recorder loses no step
+        from agb_plant_sim.loop_link import LoopLink
+        self.link = LoopLink(self, "recorder", upstream_role="plant")
         for topic, msgtype in (types or {}).items():
             self._subscribe(self.resolve_topic_name(topic), msgtype)
         self._discover()
         self.create_timer(0.2, self._discover)
         self.create_timer(FLUSH_CHECK, self.writer.flush_if_due)
         self.diagnostics = Diagnostics(self, "recorder", self.health,
-                                       [Check("lost", WARN, "samples lost in transit")],
+                                       [Check("lost", WARN, "samples lost in transit"),
+                                        Check("rejected", WARN, "forged or replayed messages not recorded")],
                                        hardware_id=str(self.writer.path))
-        # start-up handshake (agb_plant_sim/loop_link.py): ready once every wanted
-        # topic is subscribed, so a plant that waits for the recorder loses no step
-        from agb_plant_sim.loop_link import LoopLink
-        self.link = LoopLink(self, "recorder", upstream_role="plant")
         self.create_timer(0.05, self._announce)
         self.get_logger().info(f"recording {self.wanted} into {bag}")
 
@@ -103,15 +113,53 @@ class RecorderNode(Node):
         pubs = self.get_publishers_info_by_topic(topic)
         self.writer.add_topic(topic, msgtype, qos=[qos_v9(pubs[0].qos_profile)] if pubs else None)
         writer, stamp, log = self.writer, self.stamp_fn, self.get_logger()
+        cls = message_type(msgtype)
+        check = self._checker(topic, msgtype, cls)
 
         def cb(raw: bytes, topic=topic):
+            if check is not None and not check(raw):
+                return
             if writer.write(topic, stamp(), raw):
                 self.lost_events += 1
                 tr = writer.tracks[topic]
                 log.warning(f"{topic}: step {tr.last} follows a gap; {tr.lost} samples lost so far",
                             throttle_duration_sec=1.0)
                 self.diagnostics.update()
-        self._subs[topic] = self.create_subscription(message_type(msgtype), topic, cb, RECORD_QOS, raw=True)
+        self._subs[topic] = self.create_subscription(cls, topic, cb, RECORD_QOS, raw=True)
+
+    def _checker(self, topic: str, msgtype: str, cls):
+        """With a loop key: a function raw -> bool for an agb message type (its
+        last field a LoopTag) that counts and refuses forged or replayed
+        messages; None without a key or for other types."""
+        link = self.link
+        fields = list(cls.get_fields_and_field_types())
+        if link.auth is None or not fields or fields[-1] != "tag":
+            return None
+        from rclpy.serialization import deserialize_message
+
+        from agb_plant_sim.loop_auth import order_from_cdr, order_of, tag_from_cdr
+        auth, guard, typename = link.auth, link.guard, msgtype.split("/")[-1]
+        self.rejected.setdefault(topic, 0)
+
+        def check(raw: bytes) -> bool:
+            ok = auth.verify_cdr(topic, typename, raw)
+            order = order_from_cdr(typename, raw)
+            if ok is None:              # not a fixed-layout type: check the decoded message
+                msg = deserialize_message(raw, cls)
+                ok, order = auth.verify(topic, msg), order_of(msg)
+            if ok:
+                sender, session, mac = tag_from_cdr(raw)
+                if guard.fresh(topic, sender, session, order, mac):
+                    return True
+                why = "replay"
+            else:
+                why = "signature"
+            self.rejected[topic] += 1
+            link.reject(f"{topic}: {'unsigned or bad signature' if why == 'signature' else 'replayed'}, "
+                        "not recorded", why)
+            self.diagnostics.update()
+            return False
+        return check
 
     def _discover(self) -> None:
         for name, kinds in self.get_topic_names_and_types():
@@ -120,13 +168,20 @@ class RecorderNode(Node):
 
     def status(self) -> dict:
         """Per topic: received messages and samples lost (from the step sequence)."""
-        return {t: {"received": n, "lost": self.writer.tracks[t].lost if t in self.writer.tracks else 0}
-                for t, n in self.writer.counts.items()}
+        out = {t: {"received": n, "lost": self.writer.tracks[t].lost if t in self.writer.tracks else 0}
+               for t, n in self.writer.counts.items()}
+        for t, n in self.rejected.items():
+            out.setdefault(t, {"received": 0, "lost": 0})["rejected"] = n
+        return out
+
+    @property
+    def foreign(self) -> int:
+        return self.link.foreign
 
     def health(self) -> dict:
         """Counters reported on /diagnostics: received and lost per topic, lost in all."""
         st = self.status()
-        out: dict = {"lost": sum(v["lost"] for v in st.values())}
+        out: dict = {"lost": sum(v["lost"] for v in st.values()), "rejected": sum(self.rejected.values())}
         out.update({f"{t} {k}": v for t, d in st.items() for k, v in d.items()})
         return out
 

@@ -21,6 +21,14 @@ transport delay: the DS1104 reads the probes and writes the DAC in the same
 interrupt (thesis sec. 2.3). agb does not model the ADC/DAC conversion
 times, the probes' and amplifiers' bandwidths or the stacks' 10 kHz
 resonance (valve.yaml ``stack.dynamics: second_order`` adds it).
+
+Security (README "Start-up, pairing and threat model"): each run draws a
+secret loop key (``authenticate``, default on): written to a private
+temporary file (mode 0600, in a 0700 folder), given to every node as the
+ROS parameter ``loop_key_file``, and deleted as soon as the nodes have read
+it; every loop message is then signed and checked (loop_auth.py). ROS
+discovery is limited to this host (``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST``)
+unless ``network`` is set or the variable is already set.
 """
 from __future__ import annotations
 
@@ -61,6 +69,7 @@ class RunupConfig:
     namespace: str = "/agb"
     overwrite: bool = True
     network: bool = False             # False: ROS discovery limited to this host (README threat model)
+    authenticate: bool = True         # a per-run secret key signs and checks every loop message
 
 
 @dataclass
@@ -76,6 +85,8 @@ class RunupResult:
     missed_commands: int
     valves: str = "node"              # where the valve model ran: node | internal
     foreign_messages: int = 0         # dropped by the loop's nodes as not from the run
+    authenticated: bool = False       # the loop's messages were signed with a per-run key
+    rejected_by: dict = field(default_factory=dict)   # foreign messages by cause (pairing/signature/replay)
 
 
 class _StopOnSignal:
@@ -135,9 +146,18 @@ def run_runup(cfg: RunupConfig, progress=None) -> RunupResult:
     ctx = rclpy.context.Context()
     rclpy.init(context=ctx, args=[])
     nodes = []
+    keydir = None
     try:
         ns = cfg.namespace
-        plant = PlantNode(context=ctx, namespace=ns, parameter_overrides=[
+        auth = []
+        if cfg.authenticate:
+            import tempfile
+
+            from agb_plant_sim.loop_auth import write_key
+            keydir = tempfile.mkdtemp(prefix="agb-loop-key-")      # mode 0700
+            write_key(Path(keydir) / "loop.key")
+            auth = [P("loop_key_file", value=str(Path(keydir) / "loop.key"))]
+        plant = PlantNode(context=ctx, namespace=ns, parameter_overrides=auth + [
             P("overrides", value=cfg.plant_overrides or [""]),
             P("duration", value=duration),
             P("command_timeout", value=2.0),
@@ -145,13 +165,13 @@ def run_runup(cfg: RunupConfig, progress=None) -> RunupResult:
             P("wait_for_speed", value=True)])
         nodes.append(plant)
         if valves == "node":
-            nodes.append(ValveNode(context=ctx, namespace=ns, parameter_overrides=[
+            nodes.append(ValveNode(context=ctx, namespace=ns, parameter_overrides=auth + [
                 P("overrides", value=valve_overrides(plant_params) or [""])]))
-        controller = ControllerNode(context=ctx, namespace=ns, parameter_overrides=[
+        controller = ControllerNode(context=ctx, namespace=ns, parameter_overrides=auth + [
             P("overrides", value=cfg.controller_overrides or [""]),
             P("mode", value=cfg.mode)])
         nodes.append(controller)
-        runup = RunupNode(context=ctx, namespace=ns, parameter_overrides=[
+        runup = RunupNode(context=ctx, namespace=ns, parameter_overrides=auth + [
             P("start_rpm", value=float(cfg.start_rpm)),
             P("end_rpm", value=float(cfg.end_rpm)),
             P("rate_rpm_s", value=float(cfg.rate_rpm_s)),
@@ -163,8 +183,9 @@ def run_runup(cfg: RunupConfig, progress=None) -> RunupResult:
         recorder = RecorderNode(
             bag=str(cfg.bag), topics=list(topics), context=ctx, namespace=ns, types=topics,
             stamp_fn=lambda: int(round(plant.sim.k * plant.dt * 1e9)),
-            parameter_overrides=[P("overwrite", value=cfg.overwrite)])
+            parameter_overrides=auth + [P("overwrite", value=cfg.overwrite)])
         nodes.append(recorder)
+        keydir = _remove_key(keydir)        # every node holds the key: none left on disk
 
         ex = make_executor(ctx)
         for n in nodes:
@@ -192,11 +213,22 @@ def run_runup(cfg: RunupConfig, progress=None) -> RunupResult:
                            touchdown_samples=runup.touchdowns, max_radius=runup.max_radius,
                            rejected_commands=plant.rejected_commands,
                            missed_commands=plant.missed_commands, valves=valves,
-                           foreign_messages=sum(getattr(n, "foreign", 0) for n in nodes))
+                           foreign_messages=sum(getattr(n, "foreign", 0) for n in nodes),
+                           authenticated=plant.link.authenticated,
+                           rejected_by={k: sum(n.link.rejected_by.get(k, 0) for n in nodes if hasattr(n, "link"))
+                                        for k in ("pairing", "signature", "replay")})
     finally:
+        _remove_key(keydir)
         for n in reversed(nodes):       # recorder first: the bag is closed on every path
             n.destroy_node()
         rclpy.try_shutdown(context=ctx)
+
+
+def _remove_key(keydir):
+    if keydir is not None:
+        import shutil
+        shutil.rmtree(keydir, ignore_errors=True)
+    return None
 
 
 def _drain(ex, recorder, stop, quiet: float = 0.2, limit: float = 10.0) -> None:

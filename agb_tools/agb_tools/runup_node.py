@@ -85,6 +85,7 @@ class RunupNode(Node):
                 "max_radius_m": self.max_radius, "foreign_messages": self.link.foreign}
 
     def _reset_profile(self) -> None:
+        self._t_ns = 0                      # simulated time of the last speed sample [ns]
         self.phase = "spinup"
         self.t_phase = 0.0
         self.done = False
@@ -106,14 +107,18 @@ class RunupNode(Node):
             link.announce("done" if self.done else ("waiting" if w else "ready"), w)
 
     def _command(self, rpm: float, rate_rpm_s: float) -> None:
-        self.pub.publish(SpeedCommand(omega=rpm * RPM, acceleration=rate_rpm_s * RPM, tag=self.link.tag))
+        # stamped with the simulated time it is issued at (the replay guard of a keyed loop
+        # orders a sender's messages by stamp)
+        cmd = SpeedCommand(omega=rpm * RPM, acceleration=rate_rpm_s * RPM, tag=self.link.tag)
+        cmd.header.stamp.sec, cmd.header.stamp.nanosec = divmod(self._t_ns, 1_000_000_000)
+        self.link.publish(self.pub, cmd)
 
     @property
     def foreign(self) -> int:
         return self.link.foreign
 
     def _on_disp(self, msg: DiscDisplacement) -> None:
-        if not self.link.accepts(msg.tag):
+        if not self.link.accepts(msg, "displacement"):
             return
         r = math.hypot(msg.x, msg.y)
         self.max_radius = max(self.max_radius, r)
@@ -123,8 +128,9 @@ class RunupNode(Node):
                 self.diagnostics.update()
 
     def _on_speed(self, msg: RotorSpeed) -> None:
-        if not self.link.accepts(msg.tag):
+        if not self.link.accepts(msg, "speed"):
             return
+        self._t_ns = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
         t = msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
         rpm = msg.omega / RPM
         if self.phase == "spinup" and rpm >= self.start_rpm - 1e-6:

@@ -47,7 +47,9 @@ class _Identifier:
     def __init__(self, executor, ctx):
         from agb_identification.identifier_node import IdentifierNode
         self.ex = executor
-        self.node = IdentifierNode(context=ctx)
+        from rclpy.parameter import Parameter
+        self.node = IdentifierNode(context=ctx,   # the probe calls run_identification: anyone may
+                                   parameter_overrides=[Parameter("allowed_callers", value=["*"])])
         self.probe = Node("probe", context=ctx)
         self.pub_d = self.probe.create_publisher(DiscDisplacement, "displacement", 100)
         self.pub_s = self.probe.create_publisher(RotorSpeed, "speed", 100)

@@ -23,7 +23,11 @@ def register(sub, common):
                         "domain need different namespaces")
     p.add_argument("--network", action="store_true",
                    help="let the nodes discover peers on the network (default: this host only, "
-                        "ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST)")
+                        "ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST; a value already set in the "
+                        "environment is kept)")
+    p.add_argument("--unauthenticated", dest="authenticate", action="store_false",
+                   help="no per-run loop key: the nodes tell each other apart by the tags alone "
+                        "(README threat model)")
     p.add_argument("--quiet", action="store_true", help="no progress lines")
     p.set_defaults(func=run)
 
@@ -57,7 +61,7 @@ def run(args) -> Result:
         res = run_runup(RunupConfig(mode=mode, start_rpm=args.start_rpm, end_rpm=args.end_rpm,
                                     rate_rpm_s=args.rate, bag=bag, plant_overrides=args.overrides,
                                     controller_overrides=args.controller_overrides, namespace=ns,
-                                    network=args.network),
+                                    network=args.network, authenticate=args.authenticate),
                         progress=None if args.quiet or args.json else print_progress)
         # post-run analysis streamed over the bag (bounded memory; `agb analyze --bag` is the same)
         an = analyze_runup(bag, namespace=ns, wf_window=0.1)
@@ -75,7 +79,8 @@ def run(args) -> Result:
                       "sync_1x_at_7000rpm_m": at7k, "missed_commands": res.missed_commands,
                       "waterfall_1x_energy_share": share_1x, "live_max_radius_m": res.max_radius,
                       "bag_samples": an.samples, "bag_step_gaps": an.join_gaps, "valves": res.valves,
-                      "foreign_messages": res.foreign_messages, "command_on_rail_fraction": on_rail}
+                      "foreign_messages": res.foreign_messages, "command_on_rail_fraction": on_rail,
+                      "authenticated": res.authenticated}
         lines.append(f"{mode:>4}: peak {env['peak'][i] * 1e6:7.2f} um at {env['rpm'][i]:6.0f} rpm, "
                      f"1X at 7000 rpm {at7k * 1e6 if at7k is not None else float('nan'):6.2f} um, "
                      f"touchdown samples {res.touchdown_samples}, 1X share {share_1x * 100:.0f} %, "
