@@ -11,9 +11,14 @@ Measured in the same run (threads pinned to 1):
     the displacement and the speed, sign the command; valve node: verify the command, sign the
     state; run-up node: verify displacement and speed; recorder: check the four
     from their bytes; bearing_state every 5th step), against the step itself;
+  * in context: a keyed PID run-up with the signing/checking calls timed (thread
+    CPU time, per call and per step; the timer's own cost, about 0.2 us a call, is
+    included), against the main thread's CPU time per step of that run;
   * the same PID run-up through the real nodes with and without the per-run key
     (CPU time per step, set-up removed: the difference of two run lengths each),
-    so the measured difference can be compared with the sum of the parts.
+    so the measured difference can be compared with the sum of the parts. On a
+    shared machine this difference is the noisiest figure (the same configuration
+    varies by tens of percent from run to run); the in-context one is the best guide.
 """
 import os
 
@@ -76,6 +81,42 @@ def runup_cpu_per_step(authenticate: bool) -> tuple[float, int]:
     return (c2 - c1) / (n2 - n1), n2
 
 
+def in_context() -> tuple[dict, float, int]:
+    """Keyed PID run-up with LoopAuth.sign/verify/verify_cdr and ReplayGuard.fresh
+    timed: ({name: (calls, total s)}, main-thread CPU s of the run, steps)."""
+    from agb_plant_sim import loop_auth
+    from agb_tools.runup import RunupConfig, run_runup
+    acc: dict = {}
+    saved = []
+
+    def wrap(cls, name):
+        f = getattr(cls, name)
+        saved.append((cls, name, f))
+
+        def timed(*a, **k):
+            t0 = time.thread_time_ns()
+            try:
+                return f(*a, **k)
+            finally:
+                e = acc.setdefault(name, [0, 0])
+                e[0] += 1
+                e[1] += time.thread_time_ns() - t0
+        setattr(cls, name, timed)
+    for n in ("sign", "verify", "verify_cdr"):
+        wrap(loop_auth.LoopAuth, n)
+    wrap(loop_auth.ReplayGuard, "fresh")
+    try:
+        t0 = time.thread_time()
+        with tempfile.TemporaryDirectory() as d:
+            r = run_runup(RunupConfig(mode="pid", start_rpm=1000, end_rpm=5000, rate_rpm_s=4000, dwell=0.02,
+                                      hold=0.02, bag=Path(d) / "b", namespace="/bench_auth_ctx"))
+        total = time.thread_time() - t0
+    finally:
+        for cls, name, f in saved:
+            setattr(cls, name, f)
+    return {k: (n, ns * 1e-9) for k, (n, ns) in acc.items()}, total, r.steps
+
+
 def main():
     from rclpy.serialization import serialize_message
 
@@ -120,6 +161,13 @@ def main():
                 floor_label="issue 10's step target")
         rep.emit()
         return
+    acc, total, steps = in_context()
+    ctx = sum(t for _, t in acc.values()) / steps
+    for k, (calls, t) in sorted(acc.items()):
+        rep.note(f"  in context: {k:10s} {calls:7d} calls, {t / calls * 1e6:5.2f} us a call, "
+                 f"{t / steps * 1e6:6.2f} us a step")
+    rep.add("authentication per step, in a keyed run-up (timed calls)", ctx, floor=total / steps,
+            floor_label="main-thread CPU per step of that run (set-up included)")
     plain, n = runup_cpu_per_step(False)
     keyed, _ = runup_cpu_per_step(True)
     rep.add("PID run-up, CPU per step, unauthenticated", plain, n=1, floor=2e-4,

@@ -25,8 +25,11 @@ from agb_tools.bag import BagReader
 HERE = Path(__file__).resolve().parent
 N = 20                     # forgeries of each kind
 
-#: a short PID run-up: about 1.3 s of simulated time (6,500 steps)
-PROFILE = dict(mode="pid", start_rpm=1000.0, end_rpm=3000.0, rate_rpm_s=4000.0, dwell=0.2, hold=0.05)
+#: a short PID run-up: about 1.3 s of simulated time (6,500 steps). The plant waits up to
+#: 60 s of wall time for each step's input, so a machine stalled by other load cannot put it
+#: into its degraded mode (which would change the trajectory) in one run and not the other.
+PROFILE = dict(mode="pid", start_rpm=1000.0, end_rpm=3000.0, rate_rpm_s=4000.0, dwell=0.2, hold=0.05,
+               command_timeout=60.0)
 LOOP_TOPICS = ("displacement", "speed", "valve_command", "valve_state", "bearing_state")
 #: fields that count the rejected messages (they must differ by exactly those)
 COUNTERS = ("foreign_messages",)
@@ -126,6 +129,7 @@ def test_bag_with_the_intruder_holds_the_same_loop_data_as_without(runs):
     a = _loop_data(runs["a"].bag, runs["ns_a"])
     b = _loop_data(runs["b"].bag, runs["ns_b"])
     assert runs["a"].steps == runs["b"].steps
+    assert runs["a"].missed_commands == runs["b"].missed_commands == 0      # lock-stepped throughout
     assert set(a) == set(b) == set(LOOP_TOPICS)
     for topic in LOOP_TOPICS:
         assert len(a[topic]) == len(b[topic]), topic
@@ -133,7 +137,7 @@ def test_bag_with_the_intruder_holds_the_same_loop_data_as_without(runs):
         # recorder's receive times, which may fall a step later under load: not compared)
         diff = [(i, x[0], y[0], {k: (x[1][k], y[1][k]) for k in x[1] if x[1][k] != y[1][k]})
                 for i, (x, y) in enumerate(zip(a[topic], b[topic])) if x[1] != y[1]]
-        assert not diff, (topic, len(diff), diff[:3])
+        assert not diff, (topic, len(diff), diff[:3], runs["a"].missed_commands, runs["b"].missed_commands)
     steps = [f["step"] for _, f in a["displacement"]]
     assert steps == list(range(len(steps)))           # every step, none forged in between
     # the plant's periodic statuses (every status_every = 250 steps) agree too, but for the
@@ -265,3 +269,27 @@ def test_node_with_a_key_file_readable_by_others_exits_2_with_one_line(tmp_path)
     err = [line for line in r.stderr.splitlines() if line.startswith("error:")]
     assert err == [f"error: node /valve: parameter loop_key_file: loop key file {p} is accessible by group "
                    f"or others (mode 0644): chmod 600 {p}"]
+
+
+def test_keyed_link_refuses_to_check_a_bare_tag(tmp_path, ros_context):
+    """A node that passes only the tag cannot have its signature checked: in a keyed
+    loop that is a programming error, raised, not a silent drop of every message."""
+    from rclpy.node import Node
+    from rclpy.parameter import Parameter
+
+    from agb_msgs.msg import DiscDisplacement
+    from agb_plant_sim.loop_auth import write_key
+    from agb_plant_sim.loop_link import LoopLink
+    write_key(tmp_path / "k")
+    node = Node("bare", context=ros_context, parameter_overrides=[
+        Parameter("loop_key_file", value=str(tmp_path / "k"))])
+    try:
+        link = LoopLink(node, "controller", upstream_role="plant")
+        m = DiscDisplacement()
+        with pytest.raises(TypeError, match="needs the message and its topic"):
+            link.accepts(m.tag)
+        with pytest.raises(TypeError, match="needs the message and its topic"):
+            link.accepts(m)
+        assert link.accepts(m, "displacement") is False and link.foreign == 1    # not paired
+    finally:
+        node.destroy_node()

@@ -129,7 +129,9 @@ def _getter(fields: tuple[str, ...]):
     return get
 
 
-_PACK = {name: (struct.Struct("<" + fmt), struct.Struct("<QQiI" + fmt), _getter(f))
+_PACK = {name: (struct.Struct("<" + fmt), struct.Struct("<QQiI" + fmt), _getter(f),
+                operator.attrgetter("tag.sender", "tag.session", "header.stamp.sec", "header.stamp.nanosec", *f)
+                if all("*" not in x for x in f) else None)
          for name, (fmt, f) in HOT.items()}
 #: hot types whose CDR tail is the canonical packing byte for byte (no padding; the
 #: recorder then hashes the received bytes as they are)
@@ -177,6 +179,8 @@ def payload(msg) -> bytes:
         return _valve_state(msg)
     p = _PACK.get(name)
     if p is not None:
+        if p[3] is not None:                      # one C call for ids, stamp and fields
+            return p[1].pack(*p[3](msg))
         return p[1].pack(*_IDS(msg), *_STAMP_OF(msg), *p[2](msg))
     return struct.pack("<QQ", *_IDS(msg)) + repr(_norm(msg)).encode()
 

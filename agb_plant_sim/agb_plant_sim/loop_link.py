@@ -295,14 +295,15 @@ class LoopLink:
         peer, and with a key for a message of ``topic`` that :meth:`verify`
         accepts; otherwise it is counted in ``foreign`` (and a warning is
         logged, at most once a second). With a key, a bare tag or no topic is
-        refused: there is nothing to check the signature of."""
+        a programming error (TypeError): there is nothing to check the
+        signature of, and silently dropping every message would hide it."""
         tag = getattr(msg, "tag", msg)
+        if self.auth is not None and (topic is None or tag is msg):
+            raise TypeError("LoopLink.accepts(msg, topic) needs the message and its topic in a keyed loop")
         if not (tag.session == self.session and tag.sender == self.upstream and self.session):
             self.reject(f"session {tag.session:016x}, sender {tag.sender:016x}")
             return False
-        if self.auth is not None and (topic is None or tag is msg or not self.verify(msg, topic)):
-            if topic is None or tag is msg:
-                self.reject("no message to check the signature of", "signature")
+        if self.auth is not None and not self.verify(msg, topic):
             return False
         self.last_accept = time.monotonic()
         return True
@@ -312,11 +313,11 @@ class LoopLink:
         paired run-up node), with a key also verified (:meth:`verify`), else
         counted as foreign."""
         tag = getattr(msg, "tag", msg)
+        if self.auth is not None and (topic is None or tag is msg):
+            raise TypeError("LoopLink.in_session(msg, sender, topic) needs the message and its topic in a "
+                            "keyed loop")
         if not (tag.session == self.session and tag.sender == sender and self.session and sender):
             self.reject(f"session {tag.session:016x}, sender {tag.sender:016x}")
-            return False
-        if self.auth is not None and (topic is None or tag is msg):
-            self.reject("no message to check the signature of", "signature")
             return False
         return self.auth is None or self.verify(msg, topic)
 

@@ -70,6 +70,7 @@ class RunupConfig:
     overwrite: bool = True
     network: bool = False             # False: ROS discovery limited to this host (README threat model)
     authenticate: bool = True         # a per-run secret key signs and checks every loop message
+    command_timeout: float = 2.0      # [s] wall time the plant waits for a step's input before degrading
 
 
 @dataclass
@@ -160,7 +161,7 @@ def run_runup(cfg: RunupConfig, progress=None) -> RunupResult:
         plant = PlantNode(context=ctx, namespace=ns, parameter_overrides=auth + [
             P("overrides", value=cfg.plant_overrides or [""]),
             P("duration", value=duration),
-            P("command_timeout", value=2.0),
+            P("command_timeout", value=float(cfg.command_timeout)),
             P("wait_for", value=["runup", "recorder"]),
             P("wait_for_speed", value=True)])
         nodes.append(plant)
