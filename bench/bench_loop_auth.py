@@ -2,10 +2,13 @@
 
     python bench/bench_loop_auth.py [--no-runup]
 
-Measured in the same run (threads pinned to 1):
+Measured in the same run (threads pinned to 1), BEFORE (bench/loop_auth_v1.py, a frozen
+copy of loop_auth.py as first landed) and AFTER (the installed agb_plant_sim.loop_auth),
+the two checked to give the same MACs first:
   * per message: sign (canonical payload + keyed BLAKE2b-64) and verify from the
     message object, for each hot type; the recorder's check from the CDR bytes;
-  * the replay guard per checked message;
+  * the replay guard per checked message (after: fused into the node's check, as
+    LoopLink.verify and the recorder call it: check + fresh, cdr_checker + fresh);
   * per step, from those: what one lock-stepped step does with a key
     (plant: sign displacement and speed, verify valve_state; controller: verify
     the displacement and the speed, sign the command; valve node: verify the command, sign the
@@ -82,17 +85,15 @@ def runup_cpu_per_step(authenticate: bool) -> tuple[float, int]:
 
 
 def in_context() -> tuple[dict, float, int]:
-    """Keyed PID run-up with LoopAuth.sign/verify/verify_cdr and ReplayGuard.fresh
-    timed: ({name: (calls, total s)}, main-thread CPU s of the run, steps)."""
+    """Keyed PID run-up with LoopAuth.sign/check/verify, the recorder's byte checks
+    (cdr_checker's functions) and ReplayGuard.fresh timed:
+    ({name: (calls, total s)}, main-thread CPU s of the run, steps)."""
     from agb_plant_sim import loop_auth
     from agb_tools.runup import RunupConfig, run_runup
     acc: dict = {}
     saved = []
 
-    def wrap(cls, name):
-        f = getattr(cls, name)
-        saved.append((cls, name, f))
-
+    def timer(name, f):
         def timed(*a, **k):
             t0 = time.thread_time_ns()
             try:
@@ -101,10 +102,22 @@ def in_context() -> tuple[dict, float, int]:
                 e = acc.setdefault(name, [0, 0])
                 e[0] += 1
                 e[1] += time.thread_time_ns() - t0
-        setattr(cls, name, timed)
-    for n in ("sign", "verify", "verify_cdr"):
+        return timed
+
+    def wrap(cls, name):
+        f = getattr(cls, name)
+        saved.append((cls, name, f))
+        setattr(cls, name, timer(name, f))
+    for n in ("sign", "check", "verify", "verify_cdr"):
         wrap(loop_auth.LoopAuth, n)
     wrap(loop_auth.ReplayGuard, "fresh")
+    make = loop_auth.LoopAuth.cdr_checker
+    saved.append((loop_auth.LoopAuth, "cdr_checker", make))
+
+    def cdr_checker(self, topic, typename):
+        f = make(self, topic, typename)
+        return None if f is None else timer("cdr check", f)
+    loop_auth.LoopAuth.cdr_checker = cdr_checker
     try:
         t0 = time.thread_time()
         with tempfile.TemporaryDirectory() as d:
@@ -117,48 +130,96 @@ def in_context() -> tuple[dict, float, int]:
     return {k: (n, ns * 1e-9) for k, (n, ns) in acc.items()}, total, r.steps
 
 
-def main():
-    from rclpy.serialization import serialize_message
+D, S, C, V, B = "DiscDisplacement", "RotorSpeed", "ValveCommand", "ValveState", "BearingState"
 
-    from agb_plant_sim.loop_auth import LoopAuth, new_key, order_from_cdr, tag_from_cdr
-    auth = LoopAuth(new_key())
-    topic = "/agb/displacement"
-    rep = Report("loop_auth")
-    msgs = samples()
-    sign, verify, cdr = {}, {}, {}
+
+def step_sum(sign, check, cdr):
+    """Authentication work of one lock-stepped step (check and cdr include the replay guard)."""
+    return (sign[D] + sign[S] + check[V]                  # plant
+            + check[D] + check[S] + sign[C]               # controller (speed: lqr_scheduled)
+            + check[C] + sign[V]                          # valve node
+            + check[D] + check[S]                         # run-up node
+            + cdr[D] + cdr[S] + cdr[C] + cdr[V]           # recorder
+            + (sign[B] + cdr[B]) / 5)                     # bearing_state every 5th step
+
+
+def measure(mod, msgs, topic):
+    """Per message (best of many short repeats): sign, node check (MAC + replay guard),
+    recorder check from the bytes (MAC + tag + step + replay guard), for ``mod``."""
+    from rclpy.serialization import serialize_message
+    auth = mod.LoopAuth(KEY)
+    guard = mod.ReplayGuard()
+    sign, check, cdr = {}, {}, {}
+    k = [0]
     for name, m in msgs.items():
         auth.sign(topic, m)
         raw = serialize_message(m)
         sign[name] = per_call(lambda m=m: auth.sign(topic, m))[0]
-        verify[name] = per_call(lambda m=m: auth.verify(topic, m))[0]
+        if hasattr(auth, "check"):          # after: LoopLink.verify's and the recorder's calls
+            def node(m=m):
+                k[0] += 1
+                ok = auth.check(topic, m)
+                guard.fresh(topic, ok[0], ok[1], k[0], ok[3])
+            f = auth.cdr_checker(topic, name)
 
-        def rec(raw=raw, name=name):
-            auth.verify_cdr(topic, name, raw)
-            tag_from_cdr(raw)
-            order_from_cdr(name, raw)
+            def rec(raw=raw, f=f):
+                k[0] += 1
+                ok = f(raw)
+                guard.fresh(topic, ok[0], ok[1], k[0], ok[3])
+        else:                               # before: the same calls as first landed
+            def node(m=m):
+                k[0] += 1
+                tag = m.tag
+                auth.verify(topic, m)
+                mod.order_of(m)
+                guard.fresh(topic, tag.sender, tag.session, k[0], tag.mac)
+
+            def rec(raw=raw, name=name):
+                k[0] += 1
+                auth.verify_cdr(topic, name, raw)
+                mod.order_from_cdr(name, raw)
+                sender, session, mac = mod.tag_from_cdr(raw)
+                guard.fresh(topic, sender, session, k[0], mac)
+        check[name] = per_call(node)[0]
         cdr[name] = per_call(rec)[0]
-        rep.add(f"{name}: sign / verify / recorder check (bytes)", sign[name], n=5,
-                verify_s=verify[name], recorder_s=cdr[name])
-        rep.note(f"  verify {verify[name] * 1e6:.2f} us, recorder check from the CDR bytes {cdr[name] * 1e6:.2f} us")
-    from agb_plant_sim.loop_auth import ReplayGuard
-    guard, k = ReplayGuard(), [0]
+    return sign, check, cdr
 
-    def fresh():
-        k[0] += 1
-        guard.fresh(topic, 1, 2, k[0], k[0])
-    t_guard = per_call(fresh)[0]
-    rep.add("replay guard, per checked message", t_guard, n=5)
-    D, S, C, V, B = "DiscDisplacement", "RotorSpeed", "ValveCommand", "ValveState", "BearingState"
-    per_step = (sign[D] + sign[S] + verify[V]                 # plant
-                + verify[D] + verify[S] + sign[C]             # controller (speed: lqr_scheduled)
-                + verify[C] + sign[V]                         # valve node
-                + verify[D] + verify[S]                       # run-up node
-                + cdr[D] + cdr[S] + cdr[C] + cdr[V]           # recorder
-                + (sign[B] + cdr[B]) / 5                      # bearing_state every 5th step
-                + (10 + 1 / 5) * t_guard)                      # replay guard of every checked message
+
+KEY = b""
+
+
+def main():
+    global KEY
+    import loop_auth_v1 as before
+
+    from agb_plant_sim import loop_auth as after
+    KEY = after.new_key()
+    topic = "/agb/displacement"
+    rep = Report("loop_auth")
+    msgs = samples()
+    a0, a1 = before.LoopAuth(KEY), after.LoopAuth(KEY)
+    for name, m in msgs.items():            # same MACs before and after (the semantics are unchanged)
+        if a0.sign(topic, m) != a1.sign(topic, m) or not a0.verify(topic, m):
+            raise SystemExit(f"bench_loop_auth: {name}: MACs differ before/after")
+    res = {}
+    for label, mod in (("before", before), ("after", after)):
+        res[label] = measure(mod, msgs, topic)
+    for name in msgs:
+        (s0, c0, r0), (s1, c1, r1) = res["before"], res["after"]
+        rep.add(f"{name}: sign, after", s1[name], floor=s0[name], floor_label="before", n=5)
+        rep.add(f"{name}: node check (MAC + replay guard), after", c1[name], floor=c0[name],
+                floor_label="before", n=5)
+        rep.add(f"{name}: recorder check from the bytes (+ guard), after", r1[name], floor=r0[name],
+                floor_label="before", n=5)
+    step0, step1 = step_sum(*res["before"]), step_sum(*res["after"])
+    rep.add("authentication per step (sum of the parts), before", step0, floor=79e-6,
+            floor_label="issue 10's step target")
+    rep.add("authentication per step (sum of the parts), after", step1, floor=79e-6,
+            floor_label="issue 10's step target")
+    rep.note(f"  per step: before {step0 * 1e6:.1f} us, after {step1 * 1e6:.1f} us ({step0 / step1:.1f}x less); "
+             f"against issue 10's 79 us step target: {step0 / 79e-6:.2f}x -> {step1 / 79e-6:.2f}x")
+    per_step = step1
     if "--no-runup" in sys.argv:
-        rep.add("authentication per step (sum of the parts)", per_step, floor=79e-6,
-                floor_label="issue 10's step target")
         rep.emit()
         return
     acc, total, steps = in_context()
@@ -174,12 +235,11 @@ def main():
             floor_label="the 200 us sample budget")
     rep.add("PID run-up, CPU per step, per-run key", keyed, n=1, floor=plain,
             floor_label="the unauthenticated run-up of this run")
-    rep.add("authentication per step (sum of the parts)", per_step, floor=plain,
+    rep.add("authentication per step (sum of the parts), after", per_step, floor=plain,
             floor_label="the unauthenticated step of this run")
     rep.add("authentication per step (keyed - unauthenticated run-up)", keyed - plain, floor=plain,
             floor_label="the unauthenticated step of this run")
-    rep.note(f"  against issue 10's 79 us step target: {per_step / 79e-6:.2f}x (sum of the parts); "
-             f"run-ups of {n} steps (longer of two), CPU time of this process (all nodes)")
+    rep.note(f"  run-ups of {n} steps (longer of two), CPU time of this process (all nodes)")
     rep.emit()
 
 

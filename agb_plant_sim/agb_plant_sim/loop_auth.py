@@ -227,37 +227,140 @@ def order_from_cdr(typename: str, raw: bytes) -> int | None:
     return _STEP.unpack_from(raw, len(raw) - _TAG.size - p[0].size)[0]
 
 
+def _private(paths: tuple[str, ...], msg) -> tuple[str, ...] | None:
+    """The dotted ``paths`` as the generated classes' private slots (``tag.sender`` ->
+    ``_tag._sender``), if ``msg`` has them all; None otherwise. Reading the slots
+    directly is one C call per message instead of a Python property per field."""
+    out = []
+    for path in paths:
+        obj = msg
+        for part in path.split("."):
+            if "_" + part not in getattr(type(obj), "__slots__", ()):
+                return None
+            obj = getattr(obj, part)
+        out.append(".".join("_" + x for x in path.split(".")))
+    return tuple(out)
+
+
+_IDS_STAMP = ("tag.sender", "tag.session", "header.stamp.sec", "header.stamp.nanosec")
+
+
+def _fast_payload(msg):
+    """A function msg -> (payload bytes, sender, session, order, mac) for the class of
+    ``msg``: the same bytes as :func:`payload` and the same order as :func:`order_of`,
+    with the message's fields read once (slots where the class has them)."""
+    name = type(msg).__name__
+    mac_path = _private(("tag.mac",), msg) or ("tag.mac",)
+    if name in HOT and name != "ValveState" and _PACK[name][3] is not None:
+        fields = _IDS_STAMP + HOT[name][1]
+        get = operator.attrgetter(*(_private(fields, msg) or fields))
+        pack, macget = _PACK[name][1].pack, operator.attrgetter(*mac_path)
+
+        def fast(m):
+            v = get(m)
+            return pack(*v), v[0], v[1], v[4], macget(m)
+    elif name == "ValveState":
+        arrays = ("position", "gap", "voltage", "command", "effective_voltage", "pd_filter_state")
+        fields = _IDS_STAMP + ("step",) + arrays + ("saturated", "rejected_commands", "stale_commands",
+                                                     "foreign_messages", "tag.mac")
+        get = operator.attrgetter(*(_private(fields, msg) or fields))
+        head, count, f8 = _VS_HEAD.pack, _VS_COUNT.pack, _F8
+
+        def fast(m):
+            s, se, sec, ns, k, a0, a1, a2, a3, a4, a5, sat, r, st, fo, mac = get(m)
+            parts = [head(s, se, sec, ns, k)]
+            for a in (a0, a1, a2, a3, a4, a5):
+                d = getattr(a, "dtype", None)
+                parts.append(a.tobytes() if d is f8 or d == f8 else struct.pack("<4d", *a))
+            parts.append(bytes(map(bool, sat)))
+            parts.append(count(r, st, fo))
+            return b"".join(parts), s, se, k, mac
+    else:
+        tagget = operator.attrgetter(*(_private(("tag.sender", "tag.session", "tag.mac"), msg)
+                                       or ("tag.sender", "tag.session", "tag.mac")))
+
+        def fast(m):
+            s, se, mac = tagget(m)
+            return payload(m), s, se, order_of(m), mac
+    return fast
+
+
+_ZERO8 = b"\0" * 8
+_NONZERO = 1 << 56          # the mac64 of a digest of 8 zero bytes (0 means "unsigned")
+
+
 class LoopAuth:
     """MACs with one key: :meth:`mac` gives the 8 bytes, :meth:`mac64` the
-    ``tag.mac`` value (little-endian uint64 of the same bytes, never 0)."""
+    ``tag.mac`` value (little-endian uint64 of the same bytes, never 0).
+
+    Hot path (cost in docs/notes/issue-16.md): a keyed BLAKE2b state per topic
+    (key and topic absorbed once) copied per message, the fields read once per
+    message through one C call (:func:`_fast_payload`, per class), the tag's MAC
+    written to its slot. :meth:`check` returns what the replay guard needs."""
 
     def __init__(self, key: bytes):
         _check_key(key, "given")
         self._base = hashlib.blake2b(key=bytes(key), digest_size=8, person=b"agb-loop-v1")
         self._topics: dict[str, object] = {}       # topic -> the keyed state after the topic
+        self._fast: dict[type, object] = {}        # message class -> _fast_payload
+        self._setmac: dict[type, object] = {}      # message class -> tag mac setter
 
-    def mac(self, topic: str, data: bytes) -> bytes:
+    def _state(self, topic: str):
         t = self._topics.get(topic)
         if t is None:
             t = self._topics[topic] = self._base.copy()
             t.update(topic.encode() + b"\0")
-        h = t.copy()
+        return t
+
+    def mac(self, topic: str, data: bytes) -> bytes:
+        h = (self._topics.get(topic) or self._state(topic)).copy()
         h.update(data)
         d = h.digest()
-        return d if d != b"\0" * 8 else b"\0" * 7 + b"\1"     # 0 means "unsigned"
+        return d if d != _ZERO8 else b"\0" * 7 + b"\1"     # 0 means "unsigned"
 
     def mac64(self, topic: str, data: bytes) -> int:
-        return int.from_bytes(self.mac(topic, data), "little")
+        h = (self._topics.get(topic) or self._state(topic)).copy()
+        h.update(data)
+        return int.from_bytes(h.digest(), "little") or _NONZERO
+
+    def _learn(self, msg):
+        cls = type(msg)
+        f = self._fast[cls] = _fast_payload(msg)
+        slot = _private(("tag.mac",), msg)
+        if slot is not None:
+            def setmac(m, v, _tag=operator.attrgetter("_tag")):
+                _tag(m)._mac = v               # v is a uint64 from 8 digest bytes: no field check needed
+        else:
+            def setmac(m, v):
+                m.tag.mac = v
+        self._setmac[cls] = setmac
+        return f
 
     def sign(self, topic: str, msg) -> int:
         """Set and return ``msg.tag.mac`` (tag.sender/session already set)."""
-        m = self.mac64(topic, payload(msg))
-        msg.tag.mac = m
+        cls = type(msg)
+        f = self._fast.get(cls) or self._learn(msg)
+        h = (self._topics.get(topic) or self._state(topic)).copy()
+        h.update(f(msg)[0])
+        m = int.from_bytes(h.digest(), "little") or _NONZERO
+        self._setmac[cls](msg, m)
         return m
 
+    def check(self, topic: str, msg) -> tuple[int, int, int, int] | None:
+        """(sender, session, order, mac) of ``msg`` if its MAC is valid for
+        ``topic`` (what :class:`ReplayGuard` needs next), else None."""
+        f = self._fast.get(type(msg)) or self._learn(msg)
+        data, sender, session, order, mac = f(msg)
+        if mac == 0:
+            return None
+        h = (self._topics.get(topic) or self._state(topic)).copy()
+        h.update(data)
+        if (int.from_bytes(h.digest(), "little") or _NONZERO) != mac:
+            return None
+        return sender, session, order, mac
+
     def verify(self, topic: str, msg) -> bool:
-        mac = msg.tag.mac
-        return mac != 0 and mac == self.mac64(topic, payload(msg))
+        return self.check(topic, msg) is not None
 
     def verify_cdr(self, topic: str, typename: str, raw: bytes) -> bool | None:
         """Check a serialised hot-type message; None when the type needs the
@@ -265,7 +368,39 @@ class LoopAuth:
         data = payload_from_cdr(typename, raw)
         if data is None:
             return None
-        return raw[-8:] != b"\0" * 8 and self.mac(topic, data) == raw[-8:]
+        return raw[-8:] != _ZERO8 and self.mac(topic, data) == raw[-8:]
+
+    def cdr_checker(self, topic: str, typename: str):
+        """For a hot type: a function raw -> (sender, session, order, mac bytes) if
+        the serialised message's MAC is valid for ``topic``, False if not, None if
+        the bytes are not XCDR1 little-endian (decode them then; the
+        recorder's check: :meth:`verify_cdr`, :func:`tag_from_cdr` and
+        :func:`order_from_cdr` in one pass). None for other types."""
+        p = _PACK.get(typename)
+        if p is None:
+            return None
+        state = self._state(topic)
+        size, tag_size, verbatim = p[0].size, _TAG.size, typename in _VERBATIM
+        fixed, tag_unpack, step_unpack = p[0], _TAG.unpack_from, _STEP.unpack_from
+
+        def check(raw):
+            if raw[:2] != b"\x00\x01":
+                return None
+            end = len(raw) - tag_size
+            n = end - size
+            if n < 12:
+                return None
+            sender, session, mac = tag_unpack(raw, end)
+            if mac == _ZERO8:
+                return False
+            h = state.copy()
+            h.update(raw[end:end + 16] + raw[4:12]
+                     + (raw[n:end] if verbatim else fixed.pack(*fixed.unpack_from(raw, n))))
+            d = h.digest()
+            if (d if d != _ZERO8 else b"\0" * 7 + b"\1") != mac:
+                return False
+            return sender, session, step_unpack(raw, n)[0], mac
+        return check
 
 
 def sign_request(auth: LoopAuth, service: str, req, session: int, sender: int | None = None):
@@ -281,18 +416,30 @@ def sign_request(auth: LoopAuth, service: str, req, session: int, sender: int | 
 class ReplayGuard:
     """Per (topic, sender, session): a message is new if its order (stamp) is
     greater than the last accepted one, or equal with a MAC not seen at that
-    order. Genuine agb messages never go back in time on a topic."""
+    order (at most 64 at one order). Genuine agb messages never go back in time
+    on a topic. State per key: [last order, its first MAC, the set of MACs seen
+    at that order once there are two, else None] (no allocation per step)."""
 
     def __init__(self):
-        self._last: dict[tuple, tuple[int, set]] = {}
+        self._last: dict[tuple, list] = {}
 
     def fresh(self, topic: str, sender: int, session: int, order: int, mac: int | bytes) -> bool:
         key = (topic, sender, session)
         last = self._last.get(key)
-        if last is None or order > last[0]:
-            self._last[key] = (order, {mac})
+        if last is None:
+            self._last[key] = [order, mac, None]
             return True
-        if order == last[0] and mac not in last[1] and len(last[1]) < 64:
-            last[1].add(mac)
+        if order > last[0]:
+            last[0], last[1], last[2] = order, mac, None
             return True
+        if order == last[0]:
+            seen = last[2]
+            if seen is None:
+                if mac == last[1]:
+                    return False
+                last[2] = {last[1], mac}
+                return True
+            if mac not in seen and len(seen) < 64:
+                seen.add(mac)
+                return True
         return False

@@ -278,14 +278,15 @@ class LoopLink:
         counted as foreign (signature or replay) and False."""
         if self.auth is None:
             return True
-        t = self.topic(topic)
-        tag = msg.tag
-        if not self.auth.verify(t, msg):
+        t = self._topics.get(topic) or self.topic(topic)
+        ok = self.auth.check(t, msg)          # fields read once: (sender, session, order, mac)
+        if ok is None:
+            tag = msg.tag
             self.reject(f"{t}: {'unsigned' if tag.mac == 0 else 'bad signature'}, sender {tag.sender:016x}",
                         "signature")
             return False
-        if not self.guard.fresh(t, tag.sender, tag.session, order_of(msg), tag.mac):
-            self.reject(f"{t}: replayed or out of order, sender {tag.sender:016x}", "replay")
+        if not self.guard.fresh(t, *ok):
+            self.reject(f"{t}: replayed or out of order, sender {ok[0]:016x}", "replay")
             return False
         return True
 

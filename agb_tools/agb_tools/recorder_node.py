@@ -137,19 +137,21 @@ class RecorderNode(Node):
             return None
         from rclpy.serialization import deserialize_message
 
-        from agb_plant_sim.loop_auth import order_from_cdr, order_of, tag_from_cdr
+        from agb_plant_sim.loop_auth import order_of, tag_from_cdr
         auth, guard, typename = link.auth, link.guard, msgtype.split("/")[-1]
         self.rejected.setdefault(topic, 0)
+        fast = auth.cdr_checker(topic, typename)     # hot types: MAC, tag and step from the bytes, one pass
 
         def check(raw: bytes) -> bool:
-            ok = auth.verify_cdr(topic, typename, raw)
-            order = order_from_cdr(typename, raw)
-            if ok is None:              # not a fixed-layout type: check the decoded message
+            ok = fast(raw) if fast is not None else None
+            if ok is None:              # not a fixed-layout type (or encoding): check the decoded message
                 msg = deserialize_message(raw, cls)
-                ok, order = auth.verify(topic, msg), order_of(msg)
+                ok = None
+                if auth.verify(topic, msg):
+                    sender, session, mac = tag_from_cdr(raw)
+                    ok = (sender, session, order_of(msg), mac)
             if ok:
-                sender, session, mac = tag_from_cdr(raw)
-                if guard.fresh(topic, sender, session, order, mac):
+                if guard.fresh(topic, *ok):
                     return True
                 why = "replay"
             else:

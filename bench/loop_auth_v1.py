@@ -1,0 +1,298 @@
+"""FROZEN COPY of agb_plant_sim/loop_auth.py as first landed (db3bde9), for bench_loop_auth.py's "before" figures only; not used by the nodes.
+
+Threat (README "Start-up, pairing and threat model"): any node in the ROS
+domain can read the loop's topics, so the ids of the pairing (``tag.sender``,
+``tag.session``) can be copied into forged messages, and genuine messages can
+be replayed. With a key shared by the run's nodes every agb message carries a
+MAC in ``tag.mac``:
+
+    mac = BLAKE2b-64(key, topic || sender || session || canonical payload)
+
+``topic`` is the resolved topic name (a message is valid on its own topic
+only), the canonical payload the header stamp and every payload field of the
+message (:func:`payload`). A forged or altered message fails the check; a
+replayed one fails :class:`ReplayGuard` (per topic and sender: the stamp and
+step must move forward, an equal order must carry a MAC not seen yet).
+
+The hot loop types (displacement, speed, valve command/state, bearing state,
+impact force) have fixed-layout packers (a few µs); the others (statuses,
+``loop_peers``, speed commands, service requests) a generic one over all
+their fields. A recorder that holds only the serialised bytes checks the hot
+types from the CDR tail (:func:`payload_from_cdr`): the tag is the last field
+of every agb message, so the fixed fields before it sit at fixed offsets
+from the end.
+
+Key: 16..64 random bytes, stored as hex in a file readable only by its owner
+(mode 0600; :func:`write_key`, :func:`read_key`).
+"""
+from __future__ import annotations
+
+import hashlib
+import operator
+import os
+import secrets
+import stat
+import struct
+from pathlib import Path
+
+__all__ = ["KEY_BYTES", "KeyError_", "LoopAuth", "ReplayGuard", "new_key", "write_key", "read_key",
+           "payload", "payload_from_cdr", "HOT", "order_of", "order_from_cdr", "sign_request",
+           "tag_from_cdr"]
+
+KEY_BYTES = 32
+_U64 = 2**64 - 1
+
+
+class KeyError_(ValueError):
+    """A key file that cannot be used (missing, malformed, readable by others)."""
+
+
+def new_key() -> bytes:
+    """A fresh random key (32 bytes)."""
+    return secrets.token_bytes(KEY_BYTES)
+
+
+def write_key(path: str | Path, key: bytes | None = None) -> bytes:
+    """Write ``key`` (default: a new one) as hex into ``path``, created with
+    mode 0600 (refused if it exists). Returns the key."""
+    key = new_key() if key is None else key
+    _check_key(key, str(path))
+    fd = os.open(str(path), os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o600)
+    with os.fdopen(fd, "w") as f:
+        f.write(key.hex() + "\n")
+    return key
+
+
+def read_key(path: str | Path) -> bytes:
+    """The key in ``path``; :class:`KeyError_` with one line if the file is
+    missing, not 32..128 hex digits, or readable/writable by group or others."""
+    p = Path(path)
+    try:
+        st = p.stat()
+        text = p.read_text().strip()
+    except OSError as exc:
+        raise KeyError_(f"loop key file {p}: {exc.strerror or exc}") from None
+    if st.st_mode & (stat.S_IRWXG | stat.S_IRWXO):
+        raise KeyError_(f"loop key file {p} is accessible by group or others "
+                        f"(mode {stat.S_IMODE(st.st_mode):04o}): chmod 600 {p}")
+    try:
+        key = bytes.fromhex(text)
+    except ValueError:
+        raise KeyError_(f"loop key file {p}: expected hex digits (e.g. from `agb key new`)") from None
+    _check_key(key, str(p))
+    return key
+
+
+def _check_key(key: bytes, where: str) -> None:
+    if not isinstance(key, (bytes, bytearray)) or not 16 <= len(key) <= 64:
+        raise KeyError_(f"loop key {where}: needs 16 to 64 bytes, got "
+                        f"{len(key) if isinstance(key, (bytes, bytearray)) else type(key).__name__}")
+
+
+# -- canonical payloads ---------------------------------------------------------------
+# Hot types: (struct format of the fields between the header and the tag, exactly as
+# XCDR1 lays them out little-endian after an 8-aligned uint64 step, 'x' = padding;
+# fields of the message object in that order).
+HOT: dict[str, tuple[str, tuple[str, ...]]] = {
+    "DiscDisplacement": ("Qdd", ("step", "x", "y")),
+    "RotorSpeed": ("Qdd", ("step", "omega", "angle")),
+    "ValveCommand": ("Qdd", ("step", "ux", "uy")),
+    "ImpactForce": ("Qdd", ("step", "fx", "fy")),
+    "ValveState": ("Q24d4?3I", ("step", "position*4", "gap*4", "voltage*4", "command*4",
+                                "effective_voltage*4", "pd_filter_state*4", "saturated*4",
+                                "rejected_commands", "stale_commands", "foreign_messages")),
+    "BearingState": ("Q5d??6x3dQ", ("step", "ex", "ey", "fx", "fy", "eccentricity_ratio", "touchdown",
+                                    "contact", "contact_force", "friction_force", "contact_force_peak",
+                                    "contact_events")),
+}
+_HEAD = struct.Struct("<QQiI")          # sender, session, stamp sec, stamp nanosec
+_TAG = struct.Struct("<QQ8s")           # the tag: sender, session, mac (raw bytes)
+_STAMP = struct.Struct("<iI")
+_STEP = struct.Struct("<Q")
+
+
+def _getter(fields: tuple[str, ...]):
+    """A function msg -> tuple of the fields' values (arrays ``name*n`` flattened)."""
+    if all("*" not in f for f in fields):
+        return operator.attrgetter(*fields)
+    spec = [(f.split("*")[0], "*" in f) for f in fields]
+
+    def get(m):
+        out = []
+        for name, arr in spec:
+            v = getattr(m, name)
+            if arr:
+                out.extend(v)
+            else:
+                out.append(v)
+        return out
+    return get
+
+
+_PACK = {name: (struct.Struct("<" + fmt), struct.Struct("<QQiI" + fmt), _getter(f),
+                operator.attrgetter("tag.sender", "tag.session", "header.stamp.sec", "header.stamp.nanosec", *f)
+                if all("*" not in x for x in f) else None)
+         for name, (fmt, f) in HOT.items()}
+#: hot types whose CDR tail is the canonical packing byte for byte (no padding; the
+#: recorder then hashes the received bytes as they are)
+_VERBATIM = {name for name, (fmt, _) in HOT.items() if "x" not in fmt}
+_STAMP_OF = operator.attrgetter("header.stamp.sec", "header.stamp.nanosec")
+_IDS = operator.attrgetter("tag.sender", "tag.session")
+_VS_ARRAYS = operator.attrgetter("position", "gap", "voltage", "command", "effective_voltage",
+                                 "pd_filter_state")
+_VS_HEAD = struct.Struct("<QQiIQ")
+_VS_COUNT = struct.Struct("<3I")
+
+
+def _valve_state(m) -> bytes:
+    # the 24 float64 as the arrays' bytes (rclpy holds float64[4] as float64 numpy arrays)
+    arrays = b"".join([a.tobytes() if getattr(a, "dtype", None) == _F8 else struct.pack("<4d", *a)
+                       for a in _VS_ARRAYS(m)])
+    return (_VS_HEAD.pack(*_IDS(m), *_STAMP_OF(m), m.step) + arrays + bytes(map(bool, m.saturated))
+            + _VS_COUNT.pack(m.rejected_commands, m.stale_commands, m.foreign_messages))
+
+
+try:
+    import numpy as _np
+    _F8 = _np.dtype("<f8")
+except ImportError:  # pragma: no cover - numpy is a dependency
+    _F8 = None
+
+
+def _norm(v):
+    if hasattr(v, "get_fields_and_field_types"):
+        return [_norm(getattr(v, n)) for n in v.get_fields_and_field_types() if n != "tag"]
+    if hasattr(v, "tolist"):
+        return v.tolist()
+    if isinstance(v, (list, tuple)):
+        return [_norm(x) for x in v]
+    if isinstance(v, float):
+        return float(v)
+    return v
+
+
+def payload(msg) -> bytes:
+    """Canonical bytes of ``msg`` (an agb message object, tag excluded): the
+    hot types' fixed layout, else a repr of all fields (floats round-trip)."""
+    name = type(msg).__name__
+    if name == "ValveState":
+        return _valve_state(msg)
+    p = _PACK.get(name)
+    if p is not None:
+        if p[3] is not None:                      # one C call for ids, stamp and fields
+            return p[1].pack(*p[3](msg))
+        return p[1].pack(*_IDS(msg), *_STAMP_OF(msg), *p[2](msg))
+    return struct.pack("<QQ", *_IDS(msg)) + repr(_norm(msg)).encode()
+
+
+def payload_from_cdr(typename: str, raw: bytes) -> bytes | None:
+    """The :func:`payload` of a serialised hot-type message (XCDR1 little-endian,
+    as Fast DDS writes it), from its bytes alone; None if ``typename`` is not a
+    hot type or the encoding is another."""
+    p = _PACK.get(typename)
+    if p is None or raw[:2] != b"\x00\x01":
+        return None
+    n = len(raw) - _TAG.size - p[0].size
+    if n < 12:
+        return None
+    end = len(raw) - _TAG.size
+    head = raw[end:end + 16] + raw[4:12]       # sender, session, stamp: as _HEAD packs them
+    if typename in _VERBATIM:
+        return head + raw[n:end]
+    return head + p[0].pack(*p[0].unpack_from(raw, n))
+
+
+def tag_from_cdr(raw: bytes) -> tuple[int, int, bytes]:
+    """(sender, session, mac bytes) of a serialised agb message (tag = last field)."""
+    return _TAG.unpack_from(raw, len(raw) - _TAG.size)
+
+
+def order_of(msg) -> int:
+    """Order of a message for the replay guard: its ``step`` (the sample
+    index; statuses repeat it, hence the guard's equal-order rule), else its
+    header stamp [ns] (loop_peers, speed commands); 0 without either
+    (service requests: one-time sender ids, see :class:`ReplayGuard`)."""
+    k = getattr(msg, "step", None)
+    if k is not None:
+        return k
+    h = getattr(msg, "header", None)
+    return h.stamp.sec * 1_000_000_000 + h.stamp.nanosec if h is not None else 0
+
+
+def order_from_cdr(typename: str, raw: bytes) -> int | None:
+    """:func:`order_of` of a serialised hot-type message (its step), else None."""
+    p = _PACK.get(typename)
+    if p is None or raw[:2] != b"\x00\x01":
+        return None
+    return _STEP.unpack_from(raw, len(raw) - _TAG.size - p[0].size)[0]
+
+
+class LoopAuth:
+    """MACs with one key: :meth:`mac` gives the 8 bytes, :meth:`mac64` the
+    ``tag.mac`` value (little-endian uint64 of the same bytes, never 0)."""
+
+    def __init__(self, key: bytes):
+        _check_key(key, "given")
+        self._base = hashlib.blake2b(key=bytes(key), digest_size=8, person=b"agb-loop-v1")
+        self._topics: dict[str, object] = {}       # topic -> the keyed state after the topic
+
+    def mac(self, topic: str, data: bytes) -> bytes:
+        t = self._topics.get(topic)
+        if t is None:
+            t = self._topics[topic] = self._base.copy()
+            t.update(topic.encode() + b"\0")
+        h = t.copy()
+        h.update(data)
+        d = h.digest()
+        return d if d != b"\0" * 8 else b"\0" * 7 + b"\1"     # 0 means "unsigned"
+
+    def mac64(self, topic: str, data: bytes) -> int:
+        return int.from_bytes(self.mac(topic, data), "little")
+
+    def sign(self, topic: str, msg) -> int:
+        """Set and return ``msg.tag.mac`` (tag.sender/session already set)."""
+        m = self.mac64(topic, payload(msg))
+        msg.tag.mac = m
+        return m
+
+    def verify(self, topic: str, msg) -> bool:
+        mac = msg.tag.mac
+        return mac != 0 and mac == self.mac64(topic, payload(msg))
+
+    def verify_cdr(self, topic: str, typename: str, raw: bytes) -> bool | None:
+        """Check a serialised hot-type message; None when the type needs the
+        decoded message (:meth:`verify`)."""
+        data = payload_from_cdr(typename, raw)
+        if data is None:
+            return None
+        return raw[-8:] != b"\0" * 8 and self.mac(topic, data) == raw[-8:]
+
+
+def sign_request(auth: LoopAuth, service: str, req, session: int, sender: int | None = None):
+    """Sign a service request (agb_msgs srv with a ``tag``) for ``service`` (the
+    resolved name, e.g. ``/agb/set_mode``) in ``session``; ``sender`` defaults
+    to a one-time random id, so identical requests are not taken for replays."""
+    req.tag.sender = sender if sender is not None else (secrets.randbits(64) or 1)
+    req.tag.session = session
+    auth.sign(service, req)
+    return req
+
+
+class ReplayGuard:
+    """Per (topic, sender, session): a message is new if its order (stamp) is
+    greater than the last accepted one, or equal with a MAC not seen at that
+    order. Genuine agb messages never go back in time on a topic."""
+
+    def __init__(self):
+        self._last: dict[tuple, tuple[int, set]] = {}
+
+    def fresh(self, topic: str, sender: int, session: int, order: int, mac: int | bytes) -> bool:
+        key = (topic, sender, session)
+        last = self._last.get(key)
+        if last is None or order > last[0]:
+            self._last[key] = (order, {mac})
+            return True
+        if order == last[0] and mac not in last[1] and len(last[1]) < 64:
+            last[1].add(mac)
+            return True
+        return False
