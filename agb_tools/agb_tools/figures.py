@@ -2,11 +2,14 @@
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Any
 
+import numpy as np
 
 from agb_tools.plotting import pyplot as _pyplot  # the backend is chosen there (Agg)
 
-__all__ = ["runup_envelope_figure", "waterfall_figure", "save_figure", "sync_1x_figure", "orbits_figure"]
+__all__ = ["runup_envelope_figure", "waterfall_figure", "save_figure", "sync_1x_figure", "orbits_figure",
+           "plot_campbell", "plot_unbalance"]
 
 
 def save_figure(fig, path, dpi: int = 120) -> str:
@@ -107,3 +110,84 @@ def orbits_figure(orbits: list, path: str | Path, limit: float | None = None, ti
         ax.axis("off")
     fig.suptitle(title or "Disc orbits", fontsize=10)
     return save_figure(fig, path)
+
+
+def plot_campbell(c: Any, ax: Any = None) -> Any:
+    """Campbell diagram: damped natural frequencies against speed, whirl marked, 1X line.
+
+    Parameters
+    ----------
+    c : Campbell
+        Result of :func:`agb_plant_sim.rotor.campbell` (speeds [rpm], frequencies [Hz]).
+    ax : matplotlib Axes, optional
+        Axes to draw on (default: a new 7 x 5 in figure).
+
+    Returns
+    -------
+    matplotlib Axes
+        The axes drawn on (``ax.figure`` to save it).
+    """
+    if ax is None:
+        _fig, ax = _pyplot().subplots(figsize=(7, 5))
+    for i in range(c.freq_hz.shape[1]):
+        f = c.freq_hz[:, i]
+        fw = np.array([d == "F" for d in c.direction[:, i]])
+        bw = np.array([d == "B" for d in c.direction[:, i]])
+        ln = ~(fw | bw)
+        ax.plot(c.speeds_rpm, f, color="0.7", lw=0.8)
+        ax.plot(c.speeds_rpm[fw], f[fw], "^", color="C3", ms=4, label="forward" if i == 0 else None)
+        ax.plot(c.speeds_rpm[bw], f[bw], "v", color="C0", ms=4, label="backward" if i == 0 else None)
+        ax.plot(c.speeds_rpm[ln], f[ln], "o", color="0.4", ms=3,
+                label="planar (no whirl sense)" if i == 0 and ln.any() else None)
+    ax.plot(c.speeds_rpm, c.speeds_rpm / 60, "k--", lw=1, label="1X")
+    for d in c.critical:
+        ax.plot(d["rpm"], d["freq_hz"], "ko", mfc="none", ms=8)
+        ax.annotate(f"{d['rpm']:.0f} rpm", (d["rpm"], d["freq_hz"]), textcoords="offset points",
+                    xytext=(5, -12 if d["whirl"] == "B" else 6), fontsize=8)
+    fmax = np.nanmax(c.freq_hz[:, :min(4, c.freq_hz.shape[1])]) * 1.3
+    ax.set_ylim(0, fmax)
+    ax.set_xlabel("spin speed [rpm]")
+    ax.set_ylabel("damped natural frequency [Hz]")
+    ax.set_title("Campbell diagram, rotor on gas + ball bearings")
+    ax.grid(alpha=0.3)
+    ax.legend(loc="upper left")
+    return ax
+
+
+def plot_unbalance(u: Any, axes: Any = None, *, unbalance_kgm: float, node: int) -> Any:
+    """Unbalance response: amplitudes (log) and unwrapped phase lags against speed.
+
+    Parameters
+    ----------
+    u : UnbalanceResponse
+        Result of :func:`agb_plant_sim.rotor.unbalance_response`.
+    axes : pair of matplotlib Axes, optional
+        (amplitude, phase) axes (default: a new 7 x 6 in figure, shared x).
+    unbalance_kgm : float
+        The unbalance m e, for the title [kg m].
+    node : int
+        The response node, for the title.
+
+    Returns
+    -------
+    tuple of matplotlib Axes
+        (amplitude, phase) axes drawn on.
+    """
+    if axes is None:
+        _fig, axes = _pyplot().subplots(2, 1, figsize=(7, 6), sharex=True)
+    a1, a2 = axes
+    s = u["speeds_rpm"]
+    a1.semilogy(s, u["amp_x"] * 1e6, label="x (vertical)")
+    a1.semilogy(s, u["amp_y"] * 1e6, label="y (horizontal)")
+    a1.semilogy(s, u["major_axis"] * 1e6, "k:", label="orbit semi-major axis")
+    a1.set_ylabel("amplitude [um]")
+    a1.set_title(f"unbalance response at node {node}, m e = {unbalance_kgm * 1e6:.1f} g mm")
+    a1.grid(alpha=0.3, which="both")
+    a1.legend()
+    a2.plot(s, np.degrees(np.unwrap(np.radians(u["phase_x_deg"]))), label="x")
+    a2.plot(s, np.degrees(np.unwrap(np.radians(u["phase_y_deg"]))), label="y")
+    a2.set_ylabel("phase lag [deg] (unwrapped)")
+    a2.legend()
+    a2.set_xlabel("spin speed [rpm]")
+    a2.grid(alpha=0.3)
+    return a1, a2

@@ -59,7 +59,7 @@ def element_table(p: Params) -> dict:
     secs = p.get_any("shaft.sections")
     if not isinstance(secs, list) or not secs:
         raise ParamError(p.source, "shaft.sections", "expected a non-empty list of sections")
-    cols = {k: [] for k in ("L", "od", "E", "G", "rho", "nu", "name")}
+    cols: dict[str, list[Any]] = {k: [] for k in ("L", "od", "E", "G", "rho", "nu", "name")}
     for i, s in enumerate(secs):
         key = f"shaft.sections[{i}]"
         sp = Params(s, p.source, key + ".") if isinstance(s, Mapping) else None
@@ -85,7 +85,7 @@ def element_table(p: Params) -> dict:
             cols["L"].append(L); cols["od"].append(od); cols["E"].append(E)
             cols["G"].append(G); cols["rho"].append(rho); cols["nu"].append(nu)
             cols["name"].append(sp.str("name", f"section{i}"))
-    out = {k: (np.array(v) if k != "name" else v) for k, v in cols.items()}
+    out: dict[str, Any] = {k: (np.array(v) if k != "name" else v) for k, v in cols.items()}
     total = out["L"].sum()
     exp_len = p.float("shaft.expected_length", total)
     if abs(total - exp_len) > 1e-6:

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import math
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -235,7 +236,8 @@ def cmd_equilibrium(args) -> Result:
     speeds = _floats(args.speeds, name="--speeds")
     volts = _volts(args)
     volts = None if volts is None else (volts[0] if len(volts) == 1 else volts)
-    rows, up = [], {}
+    rows: list[Any] = []
+    up: dict[Any, Any] = {}
     lines = ["  p [bar]    rpm   eX [um]  eY [um]  vertical (up) [um]   |e|/h0"]
     for p in pressures:
         gb = GasBearing(params.with_overrides({"injection.supply_pressure": p}))

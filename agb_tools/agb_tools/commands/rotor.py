@@ -180,35 +180,8 @@ def cmd_campbell(args) -> Result:
 
 
 def _plot_campbell(c, out: Path) -> Path:
-    from agb_tools.plotting import pyplot
-    plt = pyplot()
-    out.mkdir(parents=True, exist_ok=True)
-    fig, ax = plt.subplots(figsize=(7, 5))
-    for i in range(c.freq_hz.shape[1]):
-        f = c.freq_hz[:, i]
-        fw = np.array([d == "F" for d in c.direction[:, i]])
-        bw = np.array([d == "B" for d in c.direction[:, i]])
-        ln = ~(fw | bw)
-        ax.plot(c.speeds_rpm, f, color="0.7", lw=0.8)
-        ax.plot(c.speeds_rpm[fw], f[fw], "^", color="C3", ms=4, label="forward" if i == 0 else None)
-        ax.plot(c.speeds_rpm[bw], f[bw], "v", color="C0", ms=4, label="backward" if i == 0 else None)
-        ax.plot(c.speeds_rpm[ln], f[ln], "o", color="0.4", ms=3,
-                label="planar (no whirl sense)" if i == 0 and ln.any() else None)
-    ax.plot(c.speeds_rpm, c.speeds_rpm / 60, "k--", lw=1, label="1X")
-    for d in c.critical:
-        ax.plot(d["rpm"], d["freq_hz"], "ko", mfc="none", ms=8)
-        ax.annotate(f"{d['rpm']:.0f} rpm", (d["rpm"], d["freq_hz"]), textcoords="offset points",
-                    xytext=(5, -12 if d["whirl"] == "B" else 6), fontsize=8)
-    fmax = np.nanmax(c.freq_hz[:, :min(4, c.freq_hz.shape[1])]) * 1.3
-    ax.set_ylim(0, fmax)
-    ax.set_xlabel("spin speed [rpm]")
-    ax.set_ylabel("damped natural frequency [Hz]")
-    ax.set_title("Campbell diagram, rotor on gas + ball bearings")
-    ax.grid(alpha=0.3)
-    ax.legend(loc="upper left")
-    path = out / "rotor_campbell.png"
-    save_figure(fig, path, dpi=120)
-    return path
+    from agb_tools.figures import plot_campbell
+    return Path(save_figure(plot_campbell(c).figure, out / "rotor_campbell.png", dpi=120))
 
 
 def cmd_unbalance(args) -> Result:
@@ -243,24 +216,6 @@ def cmd_unbalance(args) -> Result:
 
 
 def _plot_unbalance(u, out: Path, me, node) -> Path:
-    from agb_tools.plotting import pyplot
-    plt = pyplot()
-    out.mkdir(parents=True, exist_ok=True)
-    fig, (a1, a2) = plt.subplots(2, 1, figsize=(7, 6), sharex=True)
-    s = u["speeds_rpm"]
-    a1.semilogy(s, u["amp_x"] * 1e6, label="x (vertical)")
-    a1.semilogy(s, u["amp_y"] * 1e6, label="y (horizontal)")
-    a1.semilogy(s, u["major_axis"] * 1e6, "k:", label="orbit semi-major axis")
-    a1.set_ylabel("amplitude [um]")
-    a1.set_title(f"unbalance response at node {node}, m e = {me * 1e6:.1f} g mm")
-    a1.grid(alpha=0.3, which="both")
-    a1.legend()
-    a2.plot(s, np.degrees(np.unwrap(np.radians(u["phase_x_deg"]))), label="x")
-    a2.plot(s, np.degrees(np.unwrap(np.radians(u["phase_y_deg"]))), label="y")
-    a2.set_ylabel("phase lag [deg] (unwrapped)")
-    a2.legend()
-    a2.set_xlabel("spin speed [rpm]")
-    a2.grid(alpha=0.3)
-    path = out / "rotor_unbalance.png"
-    save_figure(fig, path, dpi=120)
-    return path
+    from agb_tools.figures import plot_unbalance
+    axes = plot_unbalance(u, unbalance_kgm=me, node=node)
+    return Path(save_figure(axes[0].figure, out / "rotor_unbalance.png", dpi=120))
