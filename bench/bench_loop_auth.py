@@ -29,6 +29,7 @@ for _v in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
     os.environ[_v] = "1"
 os.environ.setdefault("HOME", "/tmp")
 
+import copy  # noqa: E402
 import sys  # noqa: E402
 import tempfile  # noqa: E402
 import time  # noqa: E402
@@ -143,24 +144,38 @@ def step_sum(sign, check, cdr):
             + (sign[B] + cdr[B]) / 5)                     # bearing_state every 5th step
 
 
-def measure(mod, msgs, topic):
-    """Per message (best of many short repeats): sign, node check (MAC + replay guard),
-    recorder check from the bytes (MAC + tag + step + replay guard), for ``mod``."""
+def measure(mod, msgs, topic, memo=None):
+    """Per message (best of many short repeats): sign (a new step each call), node
+    check (MAC + replay guard), recorder check from the bytes (MAC + tag + step +
+    replay guard), for ``mod``. After: ``memo`` True = checker and signer in one
+    process (the checks find the MAC the signer computed), False = no memo (nodes
+    in separate processes: every MAC computed)."""
     from rclpy.serialization import serialize_message
-    auth = mod.LoopAuth(KEY)
+    if memo is None:
+        auth = checker = mod.LoopAuth(KEY)
+    else:
+        auth, checker = mod.LoopAuth(KEY, memo=memo), mod.LoopAuth(KEY, memo=memo)
     guard = mod.ReplayGuard()
     sign, check, cdr = {}, {}, {}
     k = [0]
     for name, m in msgs.items():
+        m = copy.deepcopy(m)
+        step = m.step
+
+        def signer(m=m):
+            k[0] += 1
+            m._step = k[0]                  # a new payload each call, as in the loop
+            auth.sign(topic, m)
+        sign[name] = per_call(signer)[0]
+        m.step = step
         auth.sign(topic, m)
         raw = serialize_message(m)
-        sign[name] = per_call(lambda m=m: auth.sign(topic, m))[0]
-        if hasattr(auth, "check"):          # after: LoopLink.verify's and the recorder's calls
+        if memo is not None:                # after: LoopLink.verify's and the recorder's calls
             def node(m=m):
                 k[0] += 1
-                ok = auth.check(topic, m)
+                ok = checker.check(topic, m)
                 guard.fresh(topic, ok[0], ok[1], k[0], ok[3])
-            f = auth.cdr_checker(topic, name)
+            f = checker.cdr_checker(topic, name)
 
             def rec(raw=raw, f=f):
                 k[0] += 1
@@ -201,23 +216,29 @@ def main():
     for name, m in msgs.items():            # same MACs before and after (the semantics are unchanged)
         if a0.sign(topic, m) != a1.sign(topic, m) or not a0.verify(topic, m):
             raise SystemExit(f"bench_loop_auth: {name}: MACs differ before/after")
-    res = {}
-    for label, mod in (("before", before), ("after", after)):
-        res[label] = measure(mod, msgs, topic)
+    res = {"before": measure(before, msgs, topic), "after": measure(after, msgs, topic, memo=False),
+           "after1": measure(after, msgs, topic, memo=True)}
+    (s0, c0, r0), (s1, c1, r1), (_, c2, r2) = res["before"], res["after"], res["after1"]
     for name in msgs:
-        (s0, c0, r0), (s1, c1, r1) = res["before"], res["after"]
         rep.add(f"{name}: sign, after", s1[name], floor=s0[name], floor_label="before", n=5)
         rep.add(f"{name}: node check (MAC + replay guard), after", c1[name], floor=c0[name],
-                floor_label="before", n=5)
+                floor_label="before", n=5, one_process_s=c2[name])
         rep.add(f"{name}: recorder check from the bytes (+ guard), after", r1[name], floor=r0[name],
-                floor_label="before", n=5)
-    step0, step1 = step_sum(*res["before"]), step_sum(*res["after"])
-    rep.add("authentication per step (sum of the parts), before", step0, floor=79e-6,
-            floor_label="issue 10's step target")
-    rep.add("authentication per step (sum of the parts), after", step1, floor=79e-6,
-            floor_label="issue 10's step target")
-    rep.note(f"  per step: before {step0 * 1e6:.1f} us, after {step1 * 1e6:.1f} us ({step0 / step1:.1f}x less); "
-             f"against issue 10's 79 us step target: {step0 / 79e-6:.2f}x -> {step1 / 79e-6:.2f}x")
+                floor_label="before", n=5, one_process_s=r2[name])
+        rep.note(f"  {name}: us before -> after (separate processes) -> after (one process): "
+                 f"sign {s0[name] * 1e6:.2f} -> {s1[name] * 1e6:.2f}; node check {c0[name] * 1e6:.2f} -> "
+                 f"{c1[name] * 1e6:.2f} -> {c2[name] * 1e6:.2f}; recorder check {r0[name] * 1e6:.2f} -> "
+                 f"{r1[name] * 1e6:.2f} -> {r2[name] * 1e6:.2f}")
+    step0, step1, step2 = step_sum(s0, c0, r0), step_sum(s1, c1, r1), step_sum(s1, c2, r2)
+    for label, v in (("before", step0), ("after, nodes in separate processes", step1),
+                     ("after, nodes in one process (agb runup)", step2)):
+        rep.add(f"authentication per step (sum of the parts), {label}", v, floor=79e-6,
+                floor_label="issue 10's step target")
+    rep.note(f"  per step: before {step0 * 1e6:.1f} us, after {step1 * 1e6:.1f} us (separate processes, "
+             f"{step0 / step1:.1f}x less) / {step2 * 1e6:.1f} us (one process, {step0 / step2:.1f}x less); "
+             f"against issue 10's 79 us step target: {step0 / 79e-6:.2f}x -> {step1 / 79e-6:.2f}x / "
+             f"{step2 / 79e-6:.2f}x")
+    step1 = step2
     per_step = step1
     if "--no-runup" in sys.argv:
         rep.emit()

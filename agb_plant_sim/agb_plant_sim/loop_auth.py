@@ -33,6 +33,7 @@ import os
 import secrets
 import stat
 import struct
+import weakref
 from pathlib import Path
 
 __all__ = ["KEY_BYTES", "KeyError_", "LoopAuth", "ReplayGuard", "new_key", "write_key", "read_key",
@@ -272,7 +273,11 @@ def _fast_payload(msg):
             for a in (a0, a1, a2, a3, a4, a5):
                 d = getattr(a, "dtype", None)
                 parts.append(a.tobytes() if d is f8 or d == f8 else struct.pack("<4d", *a))
-            parts.append(bytes(map(bool, sat)))
+            try:
+                b = bytes(sat)                  # bools as 0/1 (a list of bool: as bytes(map(bool, .)))
+            except TypeError:
+                b = b"\2"
+            parts.append(b if not b.strip(b"\0\1") else bytes(map(bool, sat)))
             parts.append(count(r, st, fo))
             return b"".join(parts), s, se, k, mac
     else:
@@ -287,6 +292,16 @@ def _fast_payload(msg):
 
 _ZERO8 = b"\0" * 8
 _NONZERO = 1 << 56          # the mac64 of a digest of 8 zero bytes (0 means "unsigned")
+_TAG_INT = struct.Struct("<QQQ")  # the tag with the MAC as the uint64 it is
+_MEMO_MAX = 256             # payloads remembered per topic (then forgotten at once)
+#: (hash of the key, topic) -> {payload: mac64} shared by the LoopAuth objects of one key in a
+#: process (the nodes of `agb runup`): a MAC computed with the key is not computed again;
+#: a memo lives as long as a LoopAuth of its key does
+_MEMOS: weakref.WeakValueDictionary = weakref.WeakValueDictionary()
+
+
+class _Memo(dict):
+    __slots__ = ("__weakref__",)
 
 
 class LoopAuth:
@@ -294,22 +309,38 @@ class LoopAuth:
     ``tag.mac`` value (little-endian uint64 of the same bytes, never 0).
 
     Hot path (cost in docs/notes/issue-16.md): a keyed BLAKE2b state per topic
-    (key and topic absorbed once) copied per message, the fields read once per
-    message through one C call (:func:`_fast_payload`, per class), the tag's MAC
-    written to its slot. :meth:`check` returns what the replay guard needs."""
+    (key and topic absorbed once) copied per message; the fields read once per
+    message through one C call (:func:`_fast_payload`, per class); the MAC
+    written to the tag's slot; :meth:`check` returns what the replay guard needs.
+    MACs this process computed with the key (signing, or a check that held) are
+    remembered per topic and payload (``memo``, shared by the LoopAuth objects of
+    the same key: the plant signs a displacement, the controller's, run-up's and
+    recorder's checks of the same payload find its MAC). A message is accepted
+    exactly when its MAC equals BLAKE2b-64 of its topic and payload under the key,
+    remembered or computed; a forgery (another payload, or another MAC) is
+    computed and fails as before."""
 
-    def __init__(self, key: bytes):
+    def __init__(self, key: bytes, memo: bool = True):
         _check_key(key, "given")
         self._base = hashlib.blake2b(key=bytes(key), digest_size=8, person=b"agb-loop-v1")
+        self._id = hashlib.blake2b(bytes(key), digest_size=16, person=b"agb-loop-memo").digest() if memo else None
         self._topics: dict[str, object] = {}       # topic -> the keyed state after the topic
+        self._memos: dict[str, dict] = {}          # topic -> {payload: mac64}
         self._fast: dict[type, object] = {}        # message class -> _fast_payload
         self._setmac: dict[type, object] = {}      # message class -> tag mac setter
 
     def _state(self, topic: str):
         t = self._topics.get(topic)
         if t is None:
-            t = self._topics[topic] = self._base.copy()
+            t = self._base.copy()
             t.update(topic.encode() + b"\0")
+            memo = None if self._id is None else _MEMOS.get((self._id, topic))
+            if memo is None:
+                memo = _Memo()
+                if self._id is not None:
+                    _MEMOS[(self._id, topic)] = memo
+            self._memos[topic] = memo
+            self._topics[topic] = t
         return t
 
     def mac(self, topic: str, data: bytes) -> bytes:
@@ -322,6 +353,14 @@ class LoopAuth:
         h = (self._topics.get(topic) or self._state(topic)).copy()
         h.update(data)
         return int.from_bytes(h.digest(), "little") or _NONZERO
+
+    def _remember(self, topic: str, data: bytes, mac: int) -> None:
+        if self._id is None:                       # memo=False: every MAC computed
+            return
+        memo = self._memos[topic]
+        if len(memo) >= _MEMO_MAX:
+            memo.clear()
+        memo[data] = mac
 
     def _learn(self, msg):
         cls = type(msg)
@@ -339,24 +378,28 @@ class LoopAuth:
     def sign(self, topic: str, msg) -> int:
         """Set and return ``msg.tag.mac`` (tag.sender/session already set)."""
         cls = type(msg)
-        f = self._fast.get(cls) or self._learn(msg)
-        h = (self._topics.get(topic) or self._state(topic)).copy()
-        h.update(f(msg)[0])
+        data = (self._fast.get(cls) or self._learn(msg))(msg)[0]
+        state = self._topics.get(topic) or self._state(topic)
+        h = state.copy()
+        h.update(data)
         m = int.from_bytes(h.digest(), "little") or _NONZERO
+        self._remember(topic, data, m)
         self._setmac[cls](msg, m)
         return m
 
     def check(self, topic: str, msg) -> tuple[int, int, int, int] | None:
         """(sender, session, order, mac) of ``msg`` if its MAC is valid for
         ``topic`` (what :class:`ReplayGuard` needs next), else None."""
-        f = self._fast.get(type(msg)) or self._learn(msg)
-        data, sender, session, order, mac = f(msg)
+        data, sender, session, order, mac = (self._fast.get(type(msg)) or self._learn(msg))(msg)
         if mac == 0:
             return None
-        h = (self._topics.get(topic) or self._state(topic)).copy()
-        h.update(data)
-        if (int.from_bytes(h.digest(), "little") or _NONZERO) != mac:
-            return None
+        state = self._topics.get(topic) or self._state(topic)
+        if self._memos[topic].get(data) != mac:
+            h = state.copy()
+            h.update(data)
+            if (int.from_bytes(h.digest(), "little") or _NONZERO) != mac:
+                return None
+            self._remember(topic, data, mac)
         return sender, session, order, mac
 
     def verify(self, topic: str, msg) -> bool:
@@ -371,7 +414,7 @@ class LoopAuth:
         return raw[-8:] != _ZERO8 and self.mac(topic, data) == raw[-8:]
 
     def cdr_checker(self, topic: str, typename: str):
-        """For a hot type: a function raw -> (sender, session, order, mac bytes) if
+        """For a hot type: a function raw -> (sender, session, order, mac64) if
         the serialised message's MAC is valid for ``topic``, False if not, None if
         the bytes are not XCDR1 little-endian (decode them then; the
         recorder's check: :meth:`verify_cdr`, :func:`tag_from_cdr` and
@@ -380,8 +423,9 @@ class LoopAuth:
         if p is None:
             return None
         state = self._state(topic)
+        memo, remember = self._memos[topic], self._remember
         size, tag_size, verbatim = p[0].size, _TAG.size, typename in _VERBATIM
-        fixed, tag_unpack, step_unpack = p[0], _TAG.unpack_from, _STEP.unpack_from
+        fixed, tag_unpack, step_unpack = p[0], _TAG_INT.unpack_from, _STEP.unpack_from
 
         def check(raw):
             if raw[:2] != b"\x00\x01":
@@ -391,14 +435,16 @@ class LoopAuth:
             if n < 12:
                 return None
             sender, session, mac = tag_unpack(raw, end)
-            if mac == _ZERO8:
+            if mac == 0:
                 return False
-            h = state.copy()
-            h.update(raw[end:end + 16] + raw[4:12]
-                     + (raw[n:end] if verbatim else fixed.pack(*fixed.unpack_from(raw, n))))
-            d = h.digest()
-            if (d if d != _ZERO8 else b"\0" * 7 + b"\1") != mac:
-                return False
+            data = raw[end:end + 16] + raw[4:12] + (raw[n:end] if verbatim
+                                                     else fixed.pack(*fixed.unpack_from(raw, n)))
+            if memo.get(data) != mac:
+                h = state.copy()
+                h.update(data)
+                if (int.from_bytes(h.digest(), "little") or _NONZERO) != mac:
+                    return False
+                remember(topic, data, mac)
             return sender, session, step_unpack(raw, n)[0], mac
         return check
 
