@@ -76,7 +76,11 @@ def test_ros2_run_plant_node_with_ros_args_publishes(executor, ros_context):
     ns = f"/t{os.getpid()}"
     got = []
     probe = Node("probe", context=ros_context)
-    probe.create_subscription(DiscDisplacement, f"{ns}/displacement", got.append, 100)
+    # the project's stream reader (keep-all): a keep-last-100 reader behind a free-running
+    # plant drops samples whenever this process is descheduled for 100 steps (a loaded
+    # machine), which showed as "steps must be consecutive"
+    from agb_plant_sim.ros_common import STREAM_SUB
+    probe.create_subscription(DiscDisplacement, f"{ns}/displacement", got.append, STREAM_SUB)
     executor.add_node(probe)
     path = ros2_run_lookup("agb_plant_sim", "plant_node")
     proc = subprocess.Popen([path, "--ros-args", "-r", f"__ns:={ns}", "-p", "lockstep:=false",

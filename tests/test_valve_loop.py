@@ -6,6 +6,8 @@ trajectory: the same valve model steps on the same commands, only in another
 node, so the decoded bags agree exactly and the summaries within 1e-9."""
 from __future__ import annotations
 
+import os
+
 import numpy as np
 import pytest
 
@@ -67,3 +69,31 @@ def test_bag_records_every_step_and_the_valve_states(runs):
     assert r.missed_commands == 0 and r.rejected_commands == 0 and r.foreign_messages == 0
     st = bag[f"{NS}/plant_status"]
     assert st[-1][1].state == "done" and st[-1][1].valve_source == "node"
+
+
+def test_separate_processes_equal_in_process_valves_and_miss_no_step(runs, tmp_path):
+    """Plant, valve node, controller, run-up and recorder each in its own process
+    (the console scripts `ros2 run` executes; the plant first, the run-up last,
+    any order works), meeting through the handshake: the run finishes on its own, the bag holds
+    every step of every per-step loop topic once (`agb bag info`), and the
+    trajectory and summary equal the in-process-valve run's (same model, same
+    commands: to round-off, here exactly)."""
+    from agb_tools.bag import bag_info
+    from agb_tools.process_runup import expected_steps, missing_steps, run_in_processes
+    ns = f"/vproc{os.getpid()}"
+    cfg = RunupConfig(mode="pid", start_rpm=6000, end_rpm=7000, rate_rpm_s=5000, dwell=0.02, hold=0.02,
+                      bag=tmp_path / "procs", namespace=ns)
+    run = run_in_processes(cfg, order=["plant", "controller", "recorder", "valve", "runup"])
+    assert run.ok, {k: v[-2000:] for k, v in run.logs.items()}
+    steps = expected_steps(cfg)
+    assert steps == runs["internal"].steps
+    assert missing_steps(bag_info(cfg.bag), ns, steps) == []
+    a, b = read_bag(cfg.bag), read_bag(runs["internal"].bag)
+    for t, names in (("displacement", ("step", "x", "y")), ("speed", ("step", "omega", "angle")),
+                     ("valve_command", ("step", "ux", "uy"))):
+        fa, fb = fields(a[f"{ns}/{t}"], *names), fields(b[f"{NS}/{t}"], *names)
+        for n in names:
+            assert np.array_equal(fa[n], fb[n]), (t, n)
+    sa, sb = summary(cfg.bag, ns), summary(runs["internal"].bag)
+    for k in sa:
+        assert sa[k] == pytest.approx(sb[k], rel=1e-9, abs=0.0), k

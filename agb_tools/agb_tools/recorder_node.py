@@ -19,8 +19,10 @@ per topic) and written into the bag's ``metadata.yaml`` (``custom_data``
 """
 from __future__ import annotations
 
+import time
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 
 from agb_plant_sim.params import ParamError
@@ -37,6 +39,10 @@ from agb_tools.bag import BagError, BagWriter
 RECORD_QOS = STREAM_SUB
 #: how often the pending chunk is checked for age [s]
 FLUSH_CHECK = 0.1
+#: topics published once per loop step (by the plant and as the answers to it)
+LOOP_TOPICS = ("displacement", "speed", "valve_command", "valve_state")
+#: with stop_after_plant_done: the longest wait for the loop's last samples after the plant's end [s]
+STOP_LIMIT = 30.0
 
 
 def qos_v9(q) -> dict:
@@ -60,7 +66,9 @@ class RecorderNode(Node):
             Spec("bag", bag or "bags/record", "output bag folder; must not exist unless overwrite is true"),
             Spec("topics", list(topics or ["displacement", "speed"]),
                  "topics to record (relative names resolve in the node's namespace)"),
-            Spec("overwrite", False, "replace an existing bag folder")])
+            Spec("overwrite", False, "replace an existing bag folder"),
+            Spec("stop_after_plant_done", False, "stop (close the bag, exit) once the paired plant is done "
+                 "and every per-step loop topic recorded has its last step")])
         if not v["topics"]:
             raise ParamError(f"node {self.get_fully_qualified_name()}", "parameter topics",
                              "give at least one topic to record")
@@ -78,18 +86,56 @@ class RecorderNode(Node):
         for topic, msgtype in (types or {}).items():
             self._subscribe(self.resolve_topic_name(topic), msgtype)
         self._discover()
-        self.create_timer(0.2, self._discover)
-        self.create_timer(FLUSH_CHECK, self.writer.flush_if_due)
+        # the recorder's housekeeping runs on wall time even with use_sim_time: the
+        # simulated clock starts only once the plant steps, which waits for the recorder
+        steady = Clock(clock_type=ClockType.STEADY_TIME)
+        self.create_timer(0.2, self._discover, clock=steady)
+        self.create_timer(FLUSH_CHECK, self.writer.flush_if_due, clock=steady)
         self._diag = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
-        self.create_timer(1.0, self._publish_status)
+        self.create_timer(1.0, self._publish_status, clock=steady)
         # start-up handshake (agb_plant_sim/loop_link.py): ready once every wanted
         # topic is subscribed, so a plant that waits for the recorder loses no step
         from agb_plant_sim.loop_link import LoopLink
         self.link = LoopLink(self, "recorder", upstream_role="plant")
-        self.create_timer(0.05, self._announce)
+        self.done = False
+        self.stop_after_plant_done = v["stop_after_plant_done"]
+        self._final_step: int | None = None
+        self._done_since: float | None = None
+        if self.stop_after_plant_done:
+            from agb_msgs.msg import PlantStatus
+            from agb_plant_sim.ros_common import STATE_SUB
+            self.create_subscription(PlantStatus, "plant_status", self._on_plant_status, STATE_SUB)
+        self.create_timer(0.05, self._announce, clock=steady)
         self.get_logger().info(f"recording {self.wanted} into {bag}")
 
+    def _on_plant_status(self, msg) -> None:
+        if msg.state == "done" and self.link.session and msg.tag.session == self.link.session \
+                and msg.tag.sender == self.link.upstream and self._final_step is None:
+            self._final_step = int(msg.step)
+            self._done_since = time.monotonic()
+            self.get_logger().info(f"plant done at step {msg.step}: recording the loop's last answers")
+
+    def _check_done(self) -> None:
+        """With ``stop_after_plant_done``: done once every per-step loop topic
+        recorded has step ``final - 1`` (the plant's last measurement and the
+        answers to it were published before the plant stopped; they travel on
+        other writers, so each is waited for on its own), or, if one never
+        comes (lost, counted in the bag), ``STOP_LIMIT`` s after the plant's end."""
+        if self._final_step is None or self.done:
+            return
+        last = self._final_step - 1
+        behind = [t for t in self.wanted if t.rsplit("/", 1)[-1] in LOOP_TOPICS
+                  and (t not in self.writer.tracks or self.writer.tracks[t].last is None
+                       or self.writer.tracks[t].last < last)]
+        if behind and time.monotonic() - self._done_since < STOP_LIMIT:
+            return
+        if behind:
+            self.get_logger().warning(f"stopping {STOP_LIMIT:g} s after the plant's end without step {last} "
+                                      f"of {', '.join(behind)}")
+        self.done = True
+
     def _announce(self) -> None:
+        self._check_done()
         missing = [t for t in self.wanted if t not in self._subs]
         if not self.link.session:
             self.link.announce("waiting", "a plant (session)")
