@@ -24,6 +24,10 @@ def register(sub, common):
     s.add_argument("--dwell", type=float, default=None,
                    help="time per stair [s] (default: staircase.dwell of valve.yaml)")
     s.add_argument("--no-plot", action="store_true", help="skip the PNG")
+    s.add_argument("--ros", action="store_true",
+                   help="also run the staircase through the node graph (valve_node, recorder_node): bags "
+                        "in OUT/bags/valve_staircase_{open_loop,pd}, widths from the bags, "
+                        "valve_hysteresis_bag.png")
     s.set_defaults(func=loop)
 
 
@@ -86,7 +90,37 @@ def loop(args) -> Result:
     figures = []
     if not args.no_plot:
         figures.append(str(_plot(args.out, prm, ol, cl, w_ol, w_cl)))
+    if getattr(args, "ros", False):
+        text += "\n" + _over_ros(args, prm, step_v, dwell, data, figures)
     return Result(data, text, figures)
+
+
+def _over_ros(args, prm, step_v, dwell, data, figures) -> str:
+    """The staircase through valve_node, recorded and read back from the bags."""
+    import os
+
+    from agb_plant_sim.piezo_valve import hysteresis_width
+    from agb_tools.valve_staircase import plot_staircases, run_staircase, staircase_from_bag
+    got = {}
+    for name, closed in (("open_loop", False), ("pd", True)):
+        ns = f"/valve_staircase_{os.getpid()}"
+        bag = args.out / "bags" / f"valve_staircase_{name}"
+        run_staircase(bag, closed_loop=closed, step_v=step_v, dwell=dwell, namespace=ns,
+                      valve_overrides=list(args.overrides or []))
+        got[name] = staircase_from_bag(bag, ns)
+    w = {k: hysteresis_width(g["levels"], g["settled"], prm.travel) for k, g in got.items()}
+    data["over_ros"] = {"width_open_loop": w["open_loop"], "width_closed_loop": w["pd"],
+                        "steps": int(got["pd"]["step"].size),
+                        "bags": [str(args.out / "bags" / f"valve_staircase_{k}") for k in got],
+                        "open_loop_um": got["open_loop"]["settled"] * 1e6,
+                        "closed_loop_um": got["pd"]["settled"] * 1e6}
+    if not args.no_plot:
+        figures.append(str(plot_staircases(args.out / "valve_hysteresis_bag.png", got["open_loop"], got["pd"],
+                                           w["open_loop"], w["pd"], prm.travel, prm.u_max)))
+    return "\n".join([
+        f"through the node graph (valve_node, recorded, read from the bags; {got['pd']['step'].size} steps each):",
+        f"  hysteresis width, open loop : {100 * w['open_loop']:6.2f} % of travel",
+        f"  hysteresis width, with PD   : {100 * w['pd']:6.2f} % of travel"])
 
 
 def _plot(out, prm, ol, cl, w_ol, w_cl):
