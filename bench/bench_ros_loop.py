@@ -51,8 +51,9 @@ def core_step_s(model, n=5000):
     return (time.perf_counter() - t0) / n, (time.process_time() - c0) / n
 
 
-def loop_step_s(executor, model="fe_linear", start=1000, end=3000, rate=4000):
-    """(wall time per step while stepping, steps, CPU time of the whole run-up incl. set-up)."""
+def loop_step_s(executor, model="fe_linear", start=1000, end=3000, rate=4000, valves=None):
+    """(wall time per step while stepping, steps, CPU time of the whole run-up incl. set-up);
+    ``valves``: ``loop.valves`` (node: 3 hops per step, internal: 2), default plant.yaml's."""
     from agb_tools.runup import RunupConfig, run_runup
     os.environ["AGB_EXECUTOR"] = executor
     c0 = time.process_time()
@@ -60,7 +61,7 @@ def loop_step_s(executor, model="fe_linear", start=1000, end=3000, rate=4000):
         r = run_runup(RunupConfig(mode="pid", start_rpm=start, end_rpm=end, rate_rpm_s=rate,
                                   dwell=0.02, hold=0.02, bag=Path(d) / "b",
                                   namespace=f"/bench_{executor}_{model}_{end}",
-                                  plant_overrides=[f"model={model}"]))
+                                  plant_overrides=[f"model={model}"] + ([f"loop.valves={valves}"] if valves else [])))
     cpu = time.process_time() - c0
     os.environ["AGB_EXECUTOR"] = "events"
     return r.wall_time / r.steps, r.steps, cpu
@@ -153,10 +154,13 @@ def main():
     hops = 3 if valves == "node" else 2
     print(f"load average {os.getloadavg()[0]:.2f}; loop.valves = {valves}: {hops} hops per step")
     # interleave loop and floor so both see the same load; best of three each
-    loops, floors = [], []
+    other = "internal" if valves == "node" else "node"
+    loops, floors, loops2, floors2 = [], [], [], []
     for _ in range(3):
         loops.append(loop_step_s("events"))
         floors.append(pingpong_s(hops, "events"))
+        loops2.append(loop_step_s("events", valves=other))
+        floors2.append(pingpong_s(5 - hops, "events"))
     ev, n, _ = min(loops)
     fl = min(f[0] for f in floors)
     fl_cpu = min(f[1] for f in floors)
@@ -164,6 +168,16 @@ def main():
             median=float(np.median([x[0] for x in loops])), n=3, floor=fl,
             floor_label=f"{hops}-hop ping-pong, same executor", real_time=TS / ev)
     rep.note(f"  -> {rt(ev)}; the floor alone would be {rt(fl)}")
+    # issue 15: the cost of the valve node's hop, against what the hop costs a bare ring
+    ev2v, n2v, _ = min(loops2)
+    fl2 = min(f[0] for f in floors2)
+    rep.add(f"ROS loop, the same with loop.valves = {other} ({5 - hops} hops, {n2v} steps)", ev2v,
+            median=float(np.median([x[0] for x in loops2])), n=3, floor=fl2,
+            floor_label=f"{5 - hops}-hop ping-pong, same executor", real_time=TS / ev2v)
+    (l3, f3), (l2, f2) = ((ev, fl), (ev2v, fl2)) if hops == 3 else ((ev2v, fl2), (ev, fl))
+    rep.note(f"  -> the valve node's hop costs {1e6 * (l3 - l2):.1f} us per step in the loop "
+             f"(3 hops {1e6 * l3:.1f} us - 2 hops {1e6 * l2:.1f} us); a bare hop costs {1e6 * (f3 - f2):.1f} us "
+             f"(3-hop ping-pong {1e6 * f3:.1f} us - 2-hop {1e6 * f2:.1f} us)")
     cpu = min(loop_cpu_per_step("events") for _ in range(2))
     rep.add("  the same, CPU time per step (all threads; set-up removed)", cpu, n=2, floor=fl_cpu,
             floor_label=f"{hops}-hop ping-pong CPU time per trip")

@@ -31,7 +31,7 @@ from pathlib import Path
 
 from agb_tools.runup import RECORDED, RunupConfig
 
-__all__ = ["ProcessRun", "run_in_processes", "node_commands", "expected_steps", "missing_steps"]
+__all__ = ["ProcessRun", "Running", "run_in_processes", "node_commands", "expected_steps", "missing_steps"]
 
 #: wall time after which a run that has not finished is reported as hung [s]
 RUN_TIMEOUT = 900.0
@@ -95,10 +95,35 @@ def node_commands(cfg: RunupConfig) -> dict[str, list[str]]:
     return cmds
 
 
+class Running:
+    """What a ``during`` hook of :func:`run_in_processes` gets: the processes
+    and their logs while the run goes on (for fault injection)."""
+
+    def __init__(self, procs: dict, files: dict):
+        self.procs, self._files = procs, files
+
+    def log(self, name: str) -> str:
+        f = self._files[name]
+        f.flush()
+        return Path(f.name).read_text(errors="replace")
+
+    def wait_log(self, name: str, text: str, timeout: float = RUN_TIMEOUT) -> None:
+        """Wait until ``text`` is in the log of ``name`` (a condition, not a time)."""
+        deadline = time.monotonic() + timeout
+        while text not in self.log(name):
+            if self.procs[name].poll() is not None or time.monotonic() > deadline:
+                raise RuntimeError(f"{name} never logged {text!r}:\n{self.log(name)[-2000:]}")
+            time.sleep(0.05)
+
+
 def run_in_processes(cfg: RunupConfig, order: list[str] | None = None,
-                     timeout: float = RUN_TIMEOUT) -> ProcessRun:
+                     timeout: float = RUN_TIMEOUT, during=None,
+                     stop_signal: int = signal.SIGINT) -> ProcessRun:
     """One run-up, each node in its own process, started in ``order``
-    (default: recorder, run-up, controller, valve, plant; any order works)."""
+    (default: recorder, run-up, controller, valve, plant; any order works).
+    ``during(running)`` is called once every process is started (e.g. to kill
+    one of them mid-run); the nodes that do not end on their own get
+    ``stop_signal`` at the end."""
     cmds = node_commands(cfg)
     order = [n for n in (order or ["recorder", "runup", "controller", "valve", "plant"]) if n in cmds]
     env = dict(os.environ)
@@ -115,6 +140,8 @@ def run_in_processes(cfg: RunupConfig, order: list[str] | None = None,
             procs[name] = subprocess.Popen(cmds[name], stdout=files[name], stderr=subprocess.STDOUT, env=env)
         hung = []
         deadline = t0 + timeout
+        if during is not None:
+            during(Running(procs, files))
         for name in ("plant", "runup", "recorder"):      # these end on their own
             try:
                 procs[name].wait(timeout=max(deadline - time.monotonic(), 0.1))
@@ -126,7 +153,7 @@ def run_in_processes(cfg: RunupConfig, order: list[str] | None = None,
     finally:
         for p in procs.values():
             if p.poll() is None:
-                p.send_signal(signal.SIGINT)
+                p.send_signal(stop_signal)
         for name, p in procs.items():
             try:
                 p.wait(timeout=30)

@@ -41,6 +41,7 @@ RECORD_QOS = STREAM_SUB
 FLUSH_CHECK = 0.1
 #: topics published once per loop step (by the plant and as the answers to it)
 LOOP_TOPICS = ("displacement", "speed", "valve_command", "valve_state")
+PLANT_TOPICS = ("displacement", "speed")
 #: with stop_after_plant_done: the longest wait for the loop's last samples after the plant's end [s]
 STOP_LIMIT = 30.0
 
@@ -101,6 +102,7 @@ class RecorderNode(Node):
         self.stop_after_plant_done = v["stop_after_plant_done"]
         self._final_step: int | None = None
         self._done_since: float | None = None
+        self._final_holding = False
         if self.stop_after_plant_done:
             from agb_msgs.msg import PlantStatus
             from agb_plant_sim.ros_common import STATE_SUB
@@ -113,6 +115,9 @@ class RecorderNode(Node):
                 and msg.tag.sender == self.link.upstream and self._final_step is None:
             self._final_step = int(msg.step)
             self._done_since = time.monotonic()
+            # a plant that ended holding its input (the controller or the valve node gone)
+            # will get no answers to its last steps: wait for its own topics only
+            self._final_holding = bool(msg.holding)
             self.get_logger().info(f"plant done at step {msg.step}: recording the loop's last answers")
 
     def _check_done(self) -> None:
@@ -120,11 +125,13 @@ class RecorderNode(Node):
         recorded has step ``final - 1`` (the plant's last measurement and the
         answers to it were published before the plant stopped; they travel on
         other writers, so each is waited for on its own), or, if one never
-        comes (lost, counted in the bag), ``STOP_LIMIT`` s after the plant's end."""
+        comes (lost, counted in the bag), ``STOP_LIMIT`` s after the plant's end. A
+        plant that ended holding its input (peer gone) is waited for on its own topics."""
         if self._final_step is None or self.done:
             return
         last = self._final_step - 1
-        behind = [t for t in self.wanted if t.rsplit("/", 1)[-1] in LOOP_TOPICS
+        wait = PLANT_TOPICS if self._final_holding else LOOP_TOPICS
+        behind = [t for t in self.wanted if t.rsplit("/", 1)[-1] in wait
                   and (t not in self.writer.tracks or self.writer.tracks[t].last is None
                        or self.writer.tracks[t].last < last)]
         if behind and time.monotonic() - self._done_since < STOP_LIMIT:
