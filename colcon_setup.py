@@ -23,7 +23,7 @@ setup(
     name=pkg,
     version=project["project"]["version"],
     packages=find_packages(include=[pkg, f"{pkg}.*"]),
-    package_data={pkg: ["config/*.yaml"]},
+    package_data={pkg: ["config/*.yaml", "config/*.xml"]},
     data_files=[
         ("share/ament_index/resource_index/packages", [f"resource/{pkg}"]),
         (f"share/{pkg}", ["package.xml"]),

@@ -19,6 +19,12 @@ os.environ.setdefault("MPLBACKEND", "Agg")
 
 import pytest  # noqa: E402
 
+try:                       # the nodes' Fast DDS profile, before any test creates a participant
+    from agb_plant_sim import dds_profile  # noqa: E402
+    dds_profile.ensure()
+except ImportError:  # pragma: no cover - not set up
+    pass
+
 _DOMAIN = str(100 + os.getpid() % 100)  # keep parallel runs apart
 
 

@@ -68,16 +68,17 @@ from agb_plant_sim.ros_common import STREAM_DEPTH, STREAM_SUB, load_node_params,
 
 #: The reader profile of per-step data (ros_common.py: reliable, keep-all; the plant's
 #: writers keep STREAM_DEPTH = 2 s of samples for a reader that lags). What it holds is
-#: bounded anyway: Fast DDS keeps at most ``resource_limits.max_samples`` = 5,000 samples
-#: per reader by default (measured here: 12,000 published without spinning, 5,000 kept
-#: for keep-last 5,000, keep-last 20,000 and keep-all). Loss-free in practice because
+#: bounded anyway: Fast DDS keeps at most ``resource_limits.max_samples`` per reader,
+#: 5,000 by default (measured here: 12,000 published without spinning, 5,000 kept
+#: for keep-last 5,000, keep-last 20,000 and keep-all), 10,000 = STREAM_DEPTH with the
+#: nodes' profile (agb_plant_sim/config/fastdds_profiles.xml). Loss-free in practice because
 #: each callback drains its queue (a lagging reader was the cause of the lost batches:
 #: rclpy's executors take one message per subscription per wake-up while a free-running
 #: plant publishes 10 per tick, the backlog grew to 5,000 and overflowed); what is still
 #: lost is counted from the sequence numbers.
 RECORD_QOS = STREAM_SUB
 #: most messages one callback takes from its queue (reader plus writer history)
-DRAIN_MAX = 5_000 + STREAM_DEPTH
+DRAIN_MAX = 10_000 + STREAM_DEPTH
 
 #: contiguous samples outside the buffered timeline that mean a restarted stream
 RESTART_AFTER = 100

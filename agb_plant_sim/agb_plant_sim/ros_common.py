@@ -15,7 +15,10 @@ QoS, per kind of data
 valve_state, speed, bearing_state, impact_force). RELIABLE. Readers KEEP_ALL:
 a reader never drops a sample it has been sent, so a burst from anyone (even
 10,000 messages from a foreign publisher) cannot push a loop sample out of
-its queue; every message reaches the callback and is used or counted.
+its queue; every message reaches the callback and is used or counted. (Fast
+DDS caps every reader at 5,000 samples unless told otherwise, which lost half
+of a 10,000 burst for good within a process: config/fastdds_profiles.xml
+raises the cap to STREAM_DEPTH, dds_profile.py.)
 Writers KEEP_LAST with ``STREAM_DEPTH`` = 10,000 samples (2 s of 5 kHz
 steps): a subscriber that lags (a recorder in another process, a busy
 identifier) gets every sample as long as it is less than 2 s behind, while a
@@ -47,12 +50,16 @@ import sys
 from dataclasses import dataclass
 from typing import Any, Callable, Iterable
 
-import rclpy
-from builtin_interfaces.msg import Time
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
-from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from agb_plant_sim import dds_profile
 
-from agb_plant_sim.params import ParamError, Params, load
+dds_profile.ensure()       # before rclpy creates a participant: 10,000-sample resource limits
+
+import rclpy  # noqa: E402
+from builtin_interfaces.msg import Time  # noqa: E402
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor  # noqa: E402
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy  # noqa: E402
+
+from agb_plant_sim.params import ParamError, Params, load  # noqa: E402
 
 __all__ = ["run_node", "make_executor", "stamp", "message_type", "load_node_params", "Spec", "declare_params",
            "STREAM_DEPTH", "STREAM_PUB", "STREAM_SUB", "COMMAND_PUB", "COMMAND_SUB",
@@ -243,6 +250,27 @@ def _one_line(exc: BaseException) -> str:
     return text[:400] + ("..." if len(text) > 400 else "")
 
 
+def _malformed_param(args) -> str:
+    """The first ``-p NAME:=VALUE`` of the ``--ros-args`` part of ``args`` whose
+    VALUE is not YAML (rcl parses it as YAML), described in one line, else ''."""
+    import yaml
+    ros = False
+    for i, a in enumerate(args):
+        if a == "--ros-args":
+            ros = True
+        elif a == "--":
+            ros = False
+        elif ros and a in ("-p", "--param") and i + 1 < len(args):
+            name, sep, value = args[i + 1].partition(":=")
+            if not sep:
+                return f"-p {args[i + 1]!r}: expected NAME:=VALUE"
+            try:
+                yaml.safe_load(value)
+            except yaml.YAMLError as exc:
+                return f"-p {name}:={value!r}: value is not valid YAML ({_one_line(exc).split(' in ')[0]})"
+    return ""
+
+
 def make_executor(context):
     """The events executor (about 10x faster round trips than the
     single-threaded one here, ROS_ENV.md) unless ``AGB_EXECUTOR=single``."""
@@ -264,8 +292,13 @@ def run_node(factory: Callable, args=None, user_errors: tuple = ()) -> int:
     line) is bad, or the factory raises one of ``user_errors``.
     """
     from rclpy._rclpy_pybind11 import RCLError
+    args = args if args is not None else sys.argv
+    bad = _malformed_param(args)
+    if bad:                                 # rcl would log its own error line before ours
+        print(f"error: bad ROS command line: {bad}", file=sys.stderr)
+        return 2
     try:
-        rclpy.init(args=args if args is not None else sys.argv)
+        rclpy.init(args=args)
     except RCLError as exc:                 # e.g. -p name:=<malformed YAML>
         print(f"error: bad ROS command line: {_one_line(exc)}", file=sys.stderr)
         return 2

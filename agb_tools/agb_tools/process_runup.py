@@ -184,7 +184,8 @@ def expected_steps(cfg: RunupConfig) -> int:
     return math.ceil((duration - 1e-12) / dt)
 
 
-def missing_steps(info: dict, namespace: str, steps: int) -> list[str]:
+def missing_steps(info: dict, namespace: str, steps: int,
+                  topics: tuple[str, ...] = ("displacement", "speed", "valve_command", "valve_state")) -> list[str]:
     """What ``agb bag info --json`` (``info``) shows missing from a run of
     ``steps`` steps: each per-step loop topic must hold every step 0..steps-1
     exactly once, the bag must be complete and count no loss or repeat."""
@@ -194,7 +195,7 @@ def missing_steps(info: dict, namespace: str, steps: int) -> list[str]:
     if info.get("lost_samples", 0) or info.get("repeated_samples", 0):
         problems.append(f"{info.get('lost_samples')} lost, {info.get('repeated_samples')} repeated samples")
     checks = info.get("loop_checks", {})
-    for t in ("displacement", "speed", "valve_command", "valve_state"):
+    for t in topics:
         topic = f"{namespace.rstrip('/')}/{t}"
         c = checks.get(topic)
         if c is None:

@@ -202,7 +202,8 @@ def test_identifier_counts_a_lost_force_message_and_does_not_fit_across_it(execu
 
 def test_identifier_stalled_behind_its_queue_counts_every_lost_sample(executor, ros_context):
     """The identifier does not spin while 12,000 displacement samples are published
-    (a fit, a stopped process): its queue holds at most 5,000 (Fast DDS), and every
+    (a fit, a stopped process): its queue holds at most 10,000 (the Fast DDS reader
+    limit of config/fastdds_profiles.xml, = the writers' depth), and every
     message that never arrives is counted from the publisher's sequence numbers, so
     received + lost = published exactly (however many the middleware kept). (Messages
     before the first one received from a publisher are not counted: a late joiner
@@ -219,8 +220,8 @@ def test_identifier_stalled_behind_its_queue_counts_every_lost_sample(executor, 
         p.pub_d.publish(DiscDisplacement(step=k, x=0.0, y=0.0))
     assert executor.spin_until(lambda: n - 1 in p.node.disp, 10.0)
     got, lost = p.node.received["displacement"], p.node.lost["displacement"]
-    # Fast DDS keeps 5,000 in the reader (max_samples) plus the probe writer's 100
-    assert got + lost == n and got <= 5_000 + 200 and lost > 0
+    # the reader keeps 10,000 (max_samples, fastdds_profiles.xml) plus the probe writer's 100
+    assert got + lost == n and got <= 10_000 + 200 and lost > 0
 
 
 @pytest.mark.parametrize("mode", ["pid", "lqr"])

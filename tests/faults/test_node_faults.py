@@ -20,6 +20,7 @@ import sys
 
 import numpy as np
 import pytest
+from rclpy.node import Node
 from rclpy.parameter import Parameter
 
 from agb_msgs.msg import (ControllerStatus, DiscDisplacement, ImpactForce, PlantStatus, ValveCommand,
@@ -84,12 +85,14 @@ def free_plant(executor, ros_context):
     plant = PlantNode(context=ros_context, parameter_overrides=[
         Parameter("overrides", value=["model=equivalent_2dof", "loop.valves=internal"]),
         Parameter("lockstep", value=False)])
-    probe = FakePeer(ros_context, "probe")
-    disp = probe.sub(DiscDisplacement, "displacement")
-    status = probe.sub(PlantStatus, "plant_status")
-    cli = probe.node.create_client(TriggerImpact, "trigger_impact")
+    from agb_plant_sim.ros_common import STATE_SUB, STREAM_SUB
+    probe = Node("probe", context=ros_context)
+    disp, status = [], []
+    probe.create_subscription(DiscDisplacement, "displacement", disp.append, STREAM_SUB)
+    probe.create_subscription(PlantStatus, "plant_status", status.append, STATE_SUB)
+    cli = probe.create_client(TriggerImpact, "trigger_impact")
     executor.add_node(plant)
-    executor.add_node(probe.node)
+    executor.add_node(probe)
     assert executor.spin_until(lambda: cli.service_is_ready() and plant.state == "running", 30.0)
 
     def call(fx, fy, duration):
@@ -122,7 +125,7 @@ def test_trigger_impact_out_of_range_is_refused_and_the_plant_steps_on(executor,
 
 def test_impact_topic_1e308_is_refused_and_the_response_stays_physical(executor, free_plant):
     plant, probe, disp, status, call = free_plant
-    pub = probe.node.create_publisher(ImpactForce, "impact", 10)
+    pub = probe.create_publisher(ImpactForce, "impact", 10)
     assert executor.spin_until(lambda: pub.get_subscription_count() > 0, 10.0)
     pub.publish(ImpactForce(fx=1e308, fy=0.0))
     assert executor.spin_until(lambda: plant.rejected_impacts == 1, 10.0)
@@ -151,7 +154,7 @@ _BAD_ARGS = [
     ("agb-controller-node", ["-p", "mode:=bogus"], "parameter mode"),
     ("agb-runup", ["-p", "rate_rpm_s:=-5.0"], "parameter rate_rpm_s"),
     ("agb-valve-node", ["-p", "overrides:=['pd.kp=fast']"], "pd.kp"),
-    ("agb-plant-node", ["-p", "overrides:=['model=nope'"], "error"),          # malformed YAML
+    ("agb-plant-node", ["-p", "overrides:=['model=nope'"], "not valid YAML"),          # malformed YAML
 ]
 
 
