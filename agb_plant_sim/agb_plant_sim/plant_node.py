@@ -32,7 +32,8 @@ Stepping (``lockstep``, default true): after publishing the measurement of
 step k the plant waits for the loop input that answers step k (the valve
 state or the command of step k from its paired peer), then advances one
 sample Ts with it. If none arrives within ``command_timeout`` seconds of
-wall time the plant goes *degraded*: it advances without waiting,
+wall time, during which the node itself was awake (its ticks ran), the
+plant goes *degraded*: it advances without waiting,
 ``steps_per_tick`` samples every ``tick``, holding the last effective
 voltages (or command) for ``input_hold`` seconds of simulated time and then
 putting the valves at the bias (differential command 0); each such step is
@@ -140,7 +141,7 @@ class PlantNode(Node):
         self._speed_received = False
         self._pending_speed: dict[int, SpeedCommand] = {}
         self._runup = 0
-        self._waiting_since = time.monotonic()
+        self._waiting_since, self._ticks_waiting = time.monotonic(), 0
         self._next_gate = 0.0
         self._gate_text = None
 
@@ -240,7 +241,7 @@ class PlantNode(Node):
         self._set_state("running")
         self.link.announce("running", "")
         self._publish()
-        self._waiting_since = time.monotonic()
+        self._wait_restart()
 
     def _on_paired(self, peer) -> None:
         self.get_logger().info(f"paired with {peer.role} {peer.node}")
@@ -283,7 +284,7 @@ class PlantNode(Node):
             self.stale_inputs += 1
             if self.state == "degraded":          # the peer is back: wait for its answer of step k again
                 self._set_state("running")
-                self._waiting_since = time.monotonic()
+                self._wait_restart()
 
     def _runup_sender(self) -> int:
         """Sender id of the paired run-up node: the first one of this session."""
@@ -395,7 +396,26 @@ class PlantNode(Node):
             self._publish()
             if self.sim.k % self.status_every == 0:
                 self._publish_status()
-        self._waiting_since = time.monotonic()
+        self._wait_restart()
+
+    def _wait_restart(self) -> None:
+        """Start waiting for the loop input of the current step."""
+        self._waiting_since, self._ticks_waiting = time.monotonic(), 0
+
+    def _input_overdue(self) -> bool:
+        """The input of this step is overdue: ``command_timeout`` of wall time has
+        passed AND this node has been awake for that long (at least
+        command_timeout / tick of its own ticks ran while waiting). On a loaded
+        machine a process is descheduled for long stretches; its ticks are then
+        not run either (a timer fires once after a stall), and an answer that
+        arrived meanwhile is handled before the ticks queued after it. So only a
+        peer that really does not answer (killed, stopped) trips the timeout,
+        not a stall of this process (the cause of test_runup's missed commands
+        under load); a dead peer is still detected after about command_timeout
+        on an idle machine, later when this process gets little CPU."""
+        self._ticks_waiting += 1
+        return (time.monotonic() - self._waiting_since > self.timeout
+                and self._ticks_waiting >= self.timeout / self.tick)
 
     def _on_tick(self) -> None:
         if self.done:
@@ -409,7 +429,7 @@ class PlantNode(Node):
             self._advance(self.steps_per_tick, fresh=not self.lockstep)
             if time.monotonic() - t0 > self.tick:
                 self.overruns += 1
-        elif time.monotonic() - self._waiting_since > self.timeout:
+        elif self._input_overdue():
             self.get_logger().warning(f"no loop input for step {self.sim.k} within {self.timeout} s: "
                                       f"degraded, holding the last input")
             self._set_state("degraded")

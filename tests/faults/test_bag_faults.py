@@ -47,7 +47,9 @@ def procs():
             pass
 
 
-def _wait_for_bytes(path: Path, n: int, proc, timeout=120.0) -> None:
+def _wait_for_bytes(path: Path, n: int, proc, timeout=900.0) -> None:
+    # a condition; the limit only bounds a broken run (a process start-up plus the plant's
+    # model build under heavy load must not count as a failure)
     deadline = time.monotonic() + timeout
     while time.monotonic() < deadline:
         if path.exists() and path.stat().st_size >= n:
