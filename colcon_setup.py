@@ -17,13 +17,14 @@ pkg = here.name
 project = tomllib.loads((here.parent / "pyproject.toml").read_text())
 nodes = project["tool"]["agb"]["nodes"].get(pkg, {})
 scripts = project["project"]["scripts"]
+config_ep = project["project"].get("entry-points", {}).get("agb.config", {})   # agb_common.params
 
 os.chdir(here)
 setup(
     name=pkg,
     version=project["project"]["version"],
     packages=find_packages(include=[pkg, f"{pkg}.*"]),
-    package_data={pkg: ["config/*.yaml", "config/*.xml"]},
+    package_data={pkg: ["config/*.yaml", "config/*.xml", "py.typed"]},
     data_files=[
         ("share/ament_index/resource_index/packages", [f"resource/{pkg}"]),
         (f"share/{pkg}", ["package.xml"]),
@@ -32,7 +33,8 @@ setup(
     extras_require={"test": ["pytest"]},
     zip_safe=False,
     entry_points={"console_scripts": [f"{exe}={scripts[cs]}" for exe, cs in nodes.items()]
-                  + (["agb=agb_tools.cli:main"] if pkg == "agb_tools" else [])},
+                  + (["agb=agb_tools.cli:main"] if pkg == "agb_tools" else []),
+                  "agb.config": [f"{pkg} = {config_ep[pkg]}"] if pkg in config_ep else []},
     options={"install": {"install_scripts": f"$base/lib/{pkg}"},
              "develop": {"script_dir": f"$base/lib/{pkg}"}},
 )

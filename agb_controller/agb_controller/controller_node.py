@@ -6,8 +6,15 @@
   measurement with the same step index, and ``controller_status``
   (agb_msgs/ControllerStatus) every ``status_every`` measurements and
   whenever the watchdog trips or clears;
-* service ``set_mode`` (agb_msgs/SetControllerMode): off | p | pid | lqr; the
-  ROS parameter ``mode`` does the same (``ros2 param set``, ``set_parameters``).
+* service ``set_mode`` (agb_msgs/SetControllerMode): off | p | pid | lqr |
+  pid_retuned | lqr_scheduled; the ROS parameter ``mode`` does the same
+  (``ros2 param set``, ``set_parameters``). A switch is bumpless: the new
+  controller starts from the last command (``bumpless`` of pid.py / lqr.py).
+  Served only for the paired run-up node or a sender in ``allowed_callers``;
+  with a loop key only for requests signed with it, and the parameter is then
+  read-only from outside (loop_link.CallGuard, README threat model);
+* subscribes ``speed`` (agb_msgs/RotorSpeed) of its plant: the measured speed
+  schedules ``lqr_scheduled`` (scheduled_lqr.py).
 
 A measurement of a new step updates the controller; one of the step already
 answered (a duplicate) is answered again with the same command, without a
@@ -33,10 +40,10 @@ import numpy as np
 from rclpy.node import Node
 
 from agb_controller.pid import MODES, build_controller
-from agb_msgs.msg import ControllerStatus, DiscDisplacement, PlantStatus, ValveCommand
+from agb_msgs.msg import ControllerStatus, DiscDisplacement, PlantStatus, RotorSpeed, ValveCommand
 from agb_msgs.srv import SetControllerMode
 from agb_plant_sim.diagnostics import ERROR, WARN, Check, Diagnostics
-from agb_plant_sim.loop_link import LoopLink
+from agb_plant_sim.loop_link import CallGuard, LoopLink
 from agb_plant_sim.ros_common import (STATE_PUB, STATE_SUB, STREAM_PUB, STREAM_SUB, Spec, declare_params,
                                       load_node_params, run_node)
 
@@ -61,6 +68,9 @@ class ControllerNode(Node):
         self.watchdog = self.params.float("watchdog", positive=True)
         self.reference = np.array(self.params.floats("reference", 2))
         self.mode = ""
+        self.u = np.zeros(2)
+        self.omega = float("nan")            # last measured speed [rad/s]
+        self.e_last = None                   # last error the controller was given
         v = declare_params(self, [
             Spec("mode", self.params.str("mode", choices=MODES), "controller mode (default: controller.yaml)",
                  choices=MODES, runtime="_set_mode"),
@@ -68,7 +78,6 @@ class ControllerNode(Node):
                  "watchdog changes)", lo=0, hi=10**6, runtime="_set_status_every")])
         self._set_mode(v["mode"])
         self.status_every = v["status_every"]
-        self.u = np.zeros(2)
         self.rejected = self.duplicates = self.stale = self.refused = 0
         self.count = 0
         self.last_step = -1
@@ -81,10 +90,15 @@ class ControllerNode(Node):
         self.pub_status = self.create_publisher(ControllerStatus, "controller_status", STATE_PUB)
         self.create_subscription(DiscDisplacement, "displacement", self._on_measurement, STREAM_SUB)
         self.create_subscription(PlantStatus, "plant_status", self._on_plant_status, STATE_SUB)
+        self.create_subscription(RotorSpeed, "speed", self._on_speed, STREAM_SUB)
         self.create_service(SetControllerMode, "set_mode", self._on_set_mode)
         self.link = LoopLink(self, "controller", upstream_role="plant",
                              outputs=[(self.pub_cmd, ("valve", "plant"))])
         self.link.on_session = self._on_session
+        # set_mode: the paired run-up node, an allowed caller, or with a loop key a key holder
+        self.calls = CallGuard(self, session=lambda: self.link.session,
+                               trusted=lambda: [p.sender for p in self.link.peers_in_session("runup")],
+                               auth=self.link.auth, guard=self.link.guard)
         self.create_timer(min(self.watchdog / 2, 0.05), self._on_timer)
         self.diagnostics = Diagnostics(self, "controller", self.health, DIAGNOSTICS)
 
@@ -93,21 +107,39 @@ class ControllerNode(Node):
         return {"mode": self.mode, "step": max(self.last_step, 0), "measurements": self.count,
                 "rejected_measurements": self.rejected, "duplicate_measurements": self.duplicates,
                 "stale_measurements": self.stale, "foreign_messages": self.link.foreign,
-                "refused_calls": self.refused, "saturated": bool(any(self.ctrl.saturated)),
+                "refused_calls": self.refused + (self.calls.refused if hasattr(self, "calls") else 0),
+                "saturated": bool(any(self.ctrl.saturated)),
                 "watchdog_tripped": self.tripped, "actuator_lost": self.actuator_lost}
 
     # -- parameters and mode ---------------------------------------------------
     def _set_mode(self, mode: str) -> None:
-        self.ctrl = build_controller(mode, self.params)   # raises ValueError for unknown modes
-        self.mode = mode
+        ctrl = build_controller(mode, self.params)   # raises ValueError for unknown modes
+        if hasattr(ctrl, "set_speed"):
+            ctrl.set_speed(self.omega)
+        if hasattr(ctrl, "bumpless") and np.any(self.u != 0):
+            ctrl.bumpless(self.u, self.e_last)       # bumpless switch: start from the last command
+        self.ctrl, self.mode = ctrl, mode
+
+    def _on_speed(self, msg: RotorSpeed) -> None:
+        if not self.link.accepts(msg, "speed"):
+            return
+        self.omega = float(msg.omega)
+        if hasattr(self.ctrl, "set_speed"):
+            self.ctrl.set_speed(self.omega)
 
     def _set_status_every(self, n: int) -> None:
         self.status_every = n
 
     def _on_set_mode(self, req, resp):
         resp.previous_mode = self.mode
+        why = self.calls.check(req, "set_mode")
+        if why:
+            resp.success, resp.message = False, f"refused: {why}"
+            self._publish_status()
+            return resp
         from rclpy.parameter import Parameter
-        res = self.set_parameters([Parameter("mode", value=req.mode)])[0]
+        with self.calls.internal():
+            res = self.set_parameters([Parameter("mode", value=req.mode)])[0]
         resp.success = res.successful
         resp.message = f"mode {req.mode}" if res.successful else res.reason
         if res.successful:
@@ -132,13 +164,13 @@ class ControllerNode(Node):
         return self.link.foreign
 
     def _on_measurement(self, msg: DiscDisplacement) -> None:
-        if not self.link.accepts(msg.tag):
+        if not self.link.accepts(msg, "displacement"):
             return
         k = msg.step
         if k <= self.last_step:
             if k == self.last_step and self._last_cmd is not None:
                 self.duplicates += 1
-                self.pub_cmd.publish(self._last_cmd)
+                self.link.publish(self.pub_cmd, self._last_cmd)
             else:
                 self.stale += 1
                 self.get_logger().warning(f"dropped a measurement of step {k} (already at {self.last_step}; "
@@ -154,7 +186,8 @@ class ControllerNode(Node):
             self.last_seen = time.monotonic()
         else:
             faults = self.ctrl.rejected + self.ctrl.resets      # the core's own input checks
-            self.u = self.ctrl.update(self.reference - y)
+            self.e_last = self.reference - y
+            self.u = self.ctrl.update(self.e_last)
             if self.ctrl.rejected + self.ctrl.resets != faults:
                 self.rejected += 1
                 self.diagnostics.update()
@@ -166,7 +199,7 @@ class ControllerNode(Node):
                     self._publish_status()
         cmd = ValveCommand(step=k, ux=float(self.u[0]), uy=float(self.u[1]), tag=self.link.tag)
         cmd.header = msg.header
-        self.pub_cmd.publish(cmd)
+        self.link.publish(self.pub_cmd, cmd)
         self._last_cmd = cmd
         self.last_step, self.last_header = k, msg.header
         self.count += 1
@@ -176,6 +209,8 @@ class ControllerNode(Node):
     def _on_plant_status(self, msg: PlantStatus) -> None:
         if msg.tag.session != self.link.session or msg.tag.sender != self.link.upstream or not self.link.session:
             return                        # another plant's status: not ours to act on
+        if not self.link.verify(msg, "plant_status"):
+            return                        # a forged or replayed status (keyed loop): counted
         lost = msg.state == "degraded"
         if lost != self.actuator_lost:
             self.actuator_lost = lost
@@ -212,10 +247,10 @@ class ControllerNode(Node):
                               duplicate_measurements=min(self.duplicates, _U32),
                               stale_measurements=min(self.stale, _U32),
                               foreign_messages=min(self.link.foreign, _U32),
-                              refused_calls=min(self.refused, _U32), tag=self.link.tag)
+                              refused_calls=min(self.refused + self.calls.refused, _U32), tag=self.link.tag)
         if self.last_header is not None:
             st.header = self.last_header
-        self.pub_status.publish(st)
+        self.link.publish(self.pub_status, st)
         self.diagnostics.update()
 
 

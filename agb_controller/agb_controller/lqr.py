@@ -139,7 +139,7 @@ def design_from_params(p: Params | None = None) -> LQRDesign:
     if not isinstance(ov, list) or not all(isinstance(x, str) for x in ov):
         from agb_plant_sim.params import ParamError
         raise ParamError(p.source, "lqr.plant_overrides", f"expected a list of KEY=VALUE strings, got {ov!r}")
-    plant = load("plant", ov)
+    plant = load("agb_plant_sim:plant", ov)
     from agb_plant_sim.params import calibration_digest
     key = "|".join([s.digest(), plant.digest(), repr(ts), calibration_digest()])
     if key not in _DESIGNS:
@@ -254,6 +254,20 @@ class StateFeedbackController(StateGuard):
     @property
     def out(self) -> np.ndarray:
         return self.u
+
+    def bumpless(self, u_prev, e=None) -> None:
+        """Start from the command ``u_prev`` of the controller this one replaces
+        (bumpless mode switch): x̂ the least-norm state with C x̂ = y (y = r - e;
+        0 without a valid ``e``) and the error integral set so that the first
+        command -K x̂ + Ki zi is ``u_prev`` (clamped to the output limit)."""
+        u0 = np.clip(np.asarray(u_prev, float).reshape(2), -self.limit, self.limit)
+        self.reset()
+        if not np.all(np.isfinite(u0)):
+            return
+        if e is not None and np.all(np.isfinite(e)) and np.all(np.abs(e) <= self.measurement_range):
+            self.xh = np.linalg.pinv(self.C) @ (self.r - np.asarray(e, float).reshape(2))
+        self.zi = np.linalg.lstsq(self.Ki, u0 + self.K @ self.xh, rcond=None)[0]
+        self.u = u0
 
     def update(self, e) -> np.ndarray:
         raw = -self.K @ self.xh + self.Ki @ self.zi          # u(k) does not use e(k)

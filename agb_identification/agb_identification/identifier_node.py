@@ -71,7 +71,7 @@ from agb_plant_sim.ros_common import STREAM_DEPTH, STREAM_SUB, load_node_params,
 #: bounded anyway: Fast DDS keeps at most ``resource_limits.max_samples`` per reader,
 #: 5,000 by default (measured here: 12,000 published without spinning, 5,000 kept
 #: for keep-last 5,000, keep-last 20,000 and keep-all), 10,000 = STREAM_DEPTH with the
-#: nodes' profile (agb_plant_sim/config/fastdds_profiles.xml). Loss-free in practice because
+#: nodes' profile (agb_common/config/fastdds_profiles.xml). Loss-free in practice because
 #: each callback drains its queue (a lagging reader was the cause of the lost batches:
 #: rclpy's executors take one message per subscription per wake-up while a free-running
 #: plant publishes 10 per tick, the backlog grew to 5,000 and overflowed); what is still
@@ -135,6 +135,9 @@ class IdentifierNode(Node):
             self._subs[topic] = self.create_subscription(mtype, topic, partial(self._drain, topic, cb),
                                                          RECORD_QOS)
         self.create_service(RunIdentification, "run_identification", self._on_run)
+        # run_identification: an allowed caller, or with a loop key a key holder (README threat model)
+        from agb_plant_sim.loop_link import CallGuard
+        self.calls = CallGuard(self, session=lambda: self.session or 0)
         self.diagnostics = Diagnostics(self, "identifier", self.health, DIAGNOSTICS)
 
     def health(self) -> dict:
@@ -332,6 +335,10 @@ class IdentifierNode(Node):
         return msg, res, steps
 
     def _on_run(self, req, resp):
+        why = self.calls.check(req, "run_identification")
+        if why:
+            resp.success, resp.message = False, f"refused: {why}"
+            return resp
         try:
             est, res, steps = self.identify(float(req.window))
         except IdentificationError as exc:

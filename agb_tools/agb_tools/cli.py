@@ -22,11 +22,18 @@ import pkgutil
 import sys
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from agb_plant_sim.params import ParamError
+from agb_common.params import ParamError
+from agb_common.results import ResultMapping
+
+#: the ``sub`` argument of each command module's ``register(sub, common)``
+if TYPE_CHECKING:
+    SubParsers = argparse._SubParsersAction[argparse.ArgumentParser]
+else:
+    SubParsers = argparse._SubParsersAction
 
 __all__ = ["Result", "UserError", "main", "build_parser"]
 
@@ -44,6 +51,8 @@ class Result:
 
 
 def _jsonable(obj: Any) -> Any:
+    if isinstance(obj, ResultMapping):           # typed results (agb_common.results)
+        return _jsonable(obj.to_dict())
     if isinstance(obj, dict):
         return {str(k): _jsonable(v) for k, v in obj.items()}
     if isinstance(obj, (list, tuple)):
@@ -82,12 +91,12 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
-def _select_calibration(args) -> None:
+def _select_calibration(args: argparse.Namespace) -> None:
     """``--set calibration=NAME`` selects the calibration set of every parameter
     file (config/calibration.yaml) for this command; it is not a file key."""
     import os
 
-    from agb_plant_sim.params import CALIBRATION_ENV, active_calibration
+    from agb_plant_sim.calibration import CALIBRATION_ENV, active_calibration
     rest = []
     for ov in getattr(args, "overrides", []) or []:
         key, _, val = ov.partition("=")

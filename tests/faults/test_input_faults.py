@@ -47,7 +47,9 @@ class _Identifier:
     def __init__(self, executor, ctx):
         from agb_identification.identifier_node import IdentifierNode
         self.ex = executor
-        self.node = IdentifierNode(context=ctx)
+        from rclpy.parameter import Parameter
+        self.node = IdentifierNode(context=ctx,   # the probe calls run_identification: anyone may
+                                   parameter_overrides=[Parameter("allowed_callers", value=["*"])])
         self.probe = Node("probe", context=ctx)
         self.pub_d = self.probe.create_publisher(DiscDisplacement, "displacement", 100)
         self.pub_s = self.probe.create_publisher(RotorSpeed, "speed", 100)
@@ -203,7 +205,7 @@ def test_identifier_counts_a_lost_force_message_and_does_not_fit_across_it(execu
 def test_identifier_stalled_behind_its_queue_counts_every_lost_sample(executor, ros_context):
     """The identifier does not spin while 12,000 displacement samples are published
     (a fit, a stopped process): its queue holds at most 10,000 (the Fast DDS reader
-    limit of config/fastdds_profiles.xml, = the writers' depth), and every
+    limit of agb_common/config/fastdds_profiles.xml, = the writers' depth), and every
     message that never arrives is counted from the publisher's sequence numbers, so
     received + lost = published exactly (however many the middleware kept). (Messages
     before the first one received from a publisher are not counted: a late joiner

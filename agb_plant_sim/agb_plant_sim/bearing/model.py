@@ -27,7 +27,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from agb_plant_sim.params import Params, ParamError, load
+from agb_common.params import Params, ParamError, load
 
 from .equilibrium import solve_equilibrium
 from .grid import Grid
@@ -218,10 +218,10 @@ class GasBearing:
         self._last = None
 
     @classmethod
-    def from_params(cls, params: Params) -> "GasBearing":
+    def from_params(cls, params: Params) -> GasBearing:
         return cls(params)
 
-    def with_overrides(self, overrides) -> "GasBearing":
+    def with_overrides(self, overrides) -> GasBearing:
         return GasBearing(self.params.with_overrides(overrides))
 
     # ----------------------------------------------------------------- helpers

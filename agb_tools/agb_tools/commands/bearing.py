@@ -16,7 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
-from agb_plant_sim.params import load
+from agb_common.params import load
 from agb_tools.figures import save_figure
 from agb_tools.cli import Result, UserError
 
@@ -80,7 +80,7 @@ def register(sub, common):
 
 def _bearing(args):
     from agb_plant_sim.bearing import GasBearing
-    return GasBearing(load("bearing", args.overrides))
+    return GasBearing(load("agb_plant_sim:bearing", args.overrides))
 
 
 def _load(args, gb):
@@ -128,9 +128,8 @@ def _fmt_static(s, gb):
 
 
 def plot_pressure(s, gb, path: Path) -> str:
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    from agb_tools.plotting import pyplot
+    plt = pyplot()
     fig, ax = plt.subplots(figsize=(8, 3.6))
     th = np.degrees(s.theta)
     cs = ax.pcolormesh(th, s.z * 1e3, (s.pressure - gb.pa) / 1e5, shading="auto", cmap="viridis")
@@ -174,7 +173,7 @@ def cmd_coefficients(args) -> Result:
 
 def cmd_table(args) -> Result:
     from agb_plant_sim.bearing.table import coefficient_table
-    params = load("bearing", args.overrides)
+    params = load("agb_plant_sim:bearing", args.overrides)
     speeds = None if args.speeds is None else _floats(args.speeds, name="--speeds")
     pressures = None if args.pressures is None else _floats(args.pressures, name="--pressures")
     biases = None if args.biases is None else _floats(args.biases, name="--biases")
@@ -202,9 +201,8 @@ def cmd_table(args) -> Result:
                                  f"{B[0, 0]:6.2f} {B[1, 1]:6.2f}")
     figs = []
     if not args.no_png:
-        import matplotlib
-        matplotlib.use("Agg")
-        import matplotlib.pyplot as plt
+        from agb_tools.plotting import pyplot
+        plt = pyplot()
         fig, axs = plt.subplots(1, 3, figsize=(12, 3.5))
         for ip, p in enumerate(tab.pressures):
             for ib, b in enumerate(tab.biases):
@@ -231,7 +229,7 @@ def cmd_table(args) -> Result:
 def cmd_equilibrium(args) -> Result:
     from agb_plant_sim.bearing import rpm_to_rad
     from agb_plant_sim.bearing.equilibrium import EquilibriumError
-    params = load("bearing", args.overrides)
+    params = load("agb_plant_sim:bearing", args.overrides)
     from agb_plant_sim.bearing import GasBearing
     pressures = _floats(args.pressures, name="--pressures")
     speeds = _floats(args.speeds, name="--speeds")
@@ -255,9 +253,8 @@ def cmd_equilibrium(args) -> Result:
                          f"        {q.eccentricity_ratio:6.3f}")
     figs = []
     if not args.no_png:
-        import matplotlib
-        matplotlib.use("Agg")
-        import matplotlib.pyplot as plt
+        from agb_tools.plotting import pyplot
+        plt = pyplot()
         fig, ax = plt.subplots(figsize=(6, 4))
         for p, v in up.items():
             ax.plot(speeds, np.array(v) * 1e6, "o-", label=f"{p / 1e5:g} bar")
@@ -274,7 +271,7 @@ def cmd_equilibrium(args) -> Result:
 
 def cmd_cd(args) -> Result:
     from agb_plant_sim.bearing.injection import CdModel
-    params = load("bearing", args.overrides)
+    params = load("agb_plant_sim:bearing", args.overrides)
     dis = params.section("discharge")
     m = CdModel(kind="eu", u_closed=dis.float("closed_voltage", positive=True), eu_pressure_scaling=False,
                 eu_fit_max_voltage=dis.float("eu_fit_max_voltage", positive=True))
@@ -286,9 +283,8 @@ def cmd_cd(args) -> Result:
         lines.append(f"{e[i]:6.1f}   " + "  ".join(f"{curves[v][i]:.3e}" for v in volts))
     figs = []
     if not args.no_png:
-        import matplotlib
-        matplotlib.use("Agg")
-        import matplotlib.pyplot as plt
+        from agb_tools.plotting import pyplot
+        plt = pyplot()
         fig, ax = plt.subplots(figsize=(5, 3.6))
         for v, c in curves.items():
             ax.plot(e / 100, np.array(c) * 1e5, label=f"{v:g} V")

@@ -3,7 +3,7 @@ from __future__ import annotations
 
 import math
 
-from agb_plant_sim.params import load
+from agb_common.params import load
 from agb_tools.cli import Result, UserError
 
 
@@ -11,7 +11,7 @@ def register(sub, common):
     p = sub.add_parser("runup", parents=[common],
                        help="unbalance run-up over ROS 2 with bag and envelope figure")
     p.add_argument("--modes", default="off,pid,lqr",
-                   help="comma-separated controller modes to run (off, p, pid, lqr, pid_retuned); "
+                   help="comma-separated controller modes to run (off, p, pid, lqr, pid_retuned, lqr_scheduled); "
                         "default off,pid,lqr")
     p.add_argument("--from", dest="start_rpm", type=float, default=1000.0, help="start speed [rpm]")
     p.add_argument("--to", dest="end_rpm", type=float, default=11000.0, help="end speed [rpm]")
@@ -23,7 +23,11 @@ def register(sub, common):
                         "domain need different namespaces")
     p.add_argument("--network", action="store_true",
                    help="let the nodes discover peers on the network (default: this host only, "
-                        "ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST)")
+                        "ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST; a value already set in the "
+                        "environment is kept)")
+    p.add_argument("--unauthenticated", dest="authenticate", action="store_false",
+                   help="no per-run loop key: the nodes tell each other apart by the tags alone "
+                        "(README threat model)")
     p.add_argument("--quiet", action="store_true", help="no progress lines")
     p.set_defaults(func=run)
 
@@ -44,12 +48,12 @@ def run(args) -> Result:
     if args.end_rpm <= args.start_rpm or args.rate <= 0:
         raise UserError("need --to > --from and --rate > 0")
     ns = _namespace(args.namespace)
-    plant = load("plant", args.overrides)           # validates the overrides up front
+    plant = load("agb_plant_sim:plant", args.overrides)           # validates the overrides up front
     limit = plant.float("limits.displacement", positive=True)
     max_rpm = plant.float("speed.max_omega") * 60 / (2 * math.pi)
     if args.end_rpm > max_rpm + 1e-6:
         raise UserError(f"--to {args.end_rpm:.0f} rpm exceeds the drive limit {max_rpm:.0f} rpm")
-    ulim = load("controller", args.controller_overrides).float("output_limit")
+    ulim = load("agb_controller:controller", args.controller_overrides).float("output_limit")
 
     curves, runs, lines, figs = {}, {}, [], []
     for mode in modes:
@@ -57,7 +61,7 @@ def run(args) -> Result:
         res = run_runup(RunupConfig(mode=mode, start_rpm=args.start_rpm, end_rpm=args.end_rpm,
                                     rate_rpm_s=args.rate, bag=bag, plant_overrides=args.overrides,
                                     controller_overrides=args.controller_overrides, namespace=ns,
-                                    network=args.network),
+                                    network=args.network, authenticate=args.authenticate),
                         progress=None if args.quiet or args.json else print_progress)
         # post-run analysis streamed over the bag (bounded memory; `agb analyze --bag` is the same)
         an = analyze_runup(bag, namespace=ns, wf_window=0.1)
@@ -75,7 +79,8 @@ def run(args) -> Result:
                       "sync_1x_at_7000rpm_m": at7k, "missed_commands": res.missed_commands,
                       "waterfall_1x_energy_share": share_1x, "live_max_radius_m": res.max_radius,
                       "bag_samples": an.samples, "bag_step_gaps": an.join_gaps, "valves": res.valves,
-                      "foreign_messages": res.foreign_messages, "command_on_rail_fraction": on_rail}
+                      "foreign_messages": res.foreign_messages, "command_on_rail_fraction": on_rail,
+                      "authenticated": res.authenticated}
         lines.append(f"{mode:>4}: peak {env['peak'][i] * 1e6:7.2f} um at {env['rpm'][i]:6.0f} rpm, "
                      f"1X at 7000 rpm {at7k * 1e6 if at7k is not None else float('nan'):6.2f} um, "
                      f"touchdown samples {res.touchdown_samples}, 1X share {share_1x * 100:.0f} %, "
@@ -84,6 +89,11 @@ def run(args) -> Result:
     fig = runup_envelope_figure(curves, limit, args.out / "runup_envelope.png",
                                 f"Run-up {args.start_rpm:.0f}-{args.end_rpm:.0f} rpm at {args.rate:.0f} rpm/s "
                                 f"(plant model: {plant.str('model')})")
+    if "lqr_scheduled" in modes:                  # issue 14: the schedule the run went through
+        from agb_controller.scheduled_lqr import schedule_from_params
+        from agb_tools.commands.control import schedule_figure
+        figs.append(schedule_figure(schedule_from_params(load("agb_controller:controller", args.controller_overrides)),
+                                    args.out / "lqr_schedule.png", (args.start_rpm, args.end_rpm)))
     data = {"modes": runs, "limit_m": limit, "plant_model": plant.str("model"), "namespace": ns,
             "valves": plant.str("loop.valves")}
     if "off" in runs and len(runs) > 1:

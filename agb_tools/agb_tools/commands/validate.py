@@ -13,12 +13,14 @@ to ``--out/calibration_<model>.json``.
 """
 from __future__ import annotations
 
+import argparse
+
 import time
 
-from agb_tools.cli import Result, UserError
+from agb_tools.cli import Result, SubParsers, UserError
 
 
-def register(sub, common):
+def register(sub: SubParsers, common: argparse.ArgumentParser) -> None:
     p = sub.add_parser("validate", parents=[common], help="thesis scoreboard of the rig model (issue 8)")
     p.add_argument("action", nargs="?", default="scoreboard", choices=("scoreboard", "calibrate"))
     p.add_argument("--calibrations", default=None,
@@ -30,8 +32,8 @@ def register(sub, common):
     p.set_defaults(func=run)
 
 
-def run(args) -> Result:
-    from agb_plant_sim.params import active_calibration, _calibration_doc
+def run(args: argparse.Namespace) -> Result:
+    from agb_plant_sim.calibration import active_calibration, calibration_doc
     if args.overrides:
         raise UserError("agb validate takes only --set calibration=NAME (the scoreboard is of the parameter files)")
     if args.action == "calibrate":
@@ -41,7 +43,7 @@ def run(args) -> Result:
         res = calibrate(args.out, args.model)
         return Result(res, res["text"])
     from agb_tools.validation import scoreboard as sb
-    sets = _calibration_doc()["sets"]
+    sets = calibration_doc()["sets"]
     names = [s.strip() for s in args.calibrations.split(",")] if args.calibrations else \
         list(dict.fromkeys([active_calibration(), "nominal"]))
     for n in names:

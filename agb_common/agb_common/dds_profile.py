@@ -5,7 +5,7 @@ and ``FASTDDS_DEFAULT_PROFILES_FILE`` (3.x) at ``config/fastdds_profiles.xml``
 unless already set: reader and writer resource limits of 10,000 samples
 instead of Fast DDS' 5,000, so a 10,000-sample burst is held (the file says
 why). It must run before the process creates its first DDS participant
-(``rclpy.init``); :mod:`agb_plant_sim.ros_common` calls it on import, which
+(``rclpy.init``); :mod:`agb_common.qos` and :mod:`agb_common.ros_common` call it on import, which
 every agb node does first.
 """
 from __future__ import annotations

@@ -9,7 +9,7 @@
   (measured here: 5,000 of 10,000, nothing repaired after 60 s, nothing counted
   since the burst's end carries no later step). 10,000 samples = STREAM_DEPTH,
   the writers' keep-last depth (2 s of 5 kHz steps): a reader holds what a writer
-  keeps. Loaded through FASTRTPS_DEFAULT_PROFILES_FILE by agb_plant_sim.dds_profile
+  keeps. Loaded through FASTRTPS_DEFAULT_PROFILES_FILE by agb_common.dds_profile
   unless the user names a profile file of their own; ROS QoS (history, depth,
   reliability, durability) still comes from the code (RMW_FASTRTPS_USE_QOS_FROM_XML unset).
 -->
