@@ -20,7 +20,7 @@ os.environ.setdefault("MPLBACKEND", "Agg")
 import pytest  # noqa: E402
 
 try:                       # the nodes' Fast DDS profile, before any test creates a participant
-    from agb_common import dds_profile  # noqa: E402
+    from agb_common import dds_profile
     dds_profile.ensure()
 except ImportError:  # pragma: no cover - not set up
     pass

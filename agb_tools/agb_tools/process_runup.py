@@ -11,7 +11,8 @@ handshake (loop_link.py); the plant exits when the profile's duration is
 reached, the run-up node when its hold is over, the recorder once it has
 recorded every loop sample up to the plant's last step
 (``stop_after_plant_done``); the controller and the valve node, which run
-until stopped, get SIGINT. The recorder stamps the records with the plant's
+until stopped, get SIGINT. With ``cfg.authenticate`` (the default) the nodes
+share a per-run loop key in a private file (loop_auth.py), removed at the end. The recorder stamps the records with the plant's
 simulated time (``use_sim_time``, its clock remapped to the plant's
 namespaced ``clock``).
 
@@ -61,19 +62,20 @@ def _list(values: list[str]) -> str:
     return "[" + ", ".join(repr(v) for v in (values or [""])) + "]"
 
 
-def node_commands(cfg: RunupConfig) -> dict[str, list[str]]:
-    """The command line of each node process (name -> argv)."""
+def node_commands(cfg: RunupConfig, key_file: str | None = None) -> dict[str, list[str]]:
+    """The command line of each node process (name -> argv); with ``key_file``
+    every node signs and checks the loop's messages with that key (loop_auth.py)."""
     from agb_plant_sim.params import load
     from agb_plant_sim.plant import valve_overrides
     from agb_tools.runup_node import profile_duration
 
-    plant_params = load("plant", cfg.plant_overrides)
+    plant_params = load("agb_plant_sim:plant", cfg.plant_overrides)
     valves = plant_params.str("loop.valves", choices=("node", "internal"))
     spinup = plant_params.float("speed.max_acceleration", positive=True)
     limit = plant_params.float("limits.displacement", positive=True)
     duration = profile_duration(cfg.start_rpm, cfg.end_rpm, cfg.rate_rpm_s, cfg.dwell, cfg.hold, spinup) + 0.01
     ns = cfg.namespace
-    ros = ["--ros-args", "-r", f"__ns:={ns}"]
+    ros = ["--ros-args", "-r", f"__ns:={ns}"] + (["-p", f"loop_key_file:={key_file}"] if key_file else [])
     topics = [t for t in RECORDED if valves == "node" or t != "valve_state"]
     cmds = {
         "plant": [_exe("agb-plant-node"), *ros, "-p", f"overrides:={_list(cfg.plant_overrides)}",
@@ -124,7 +126,14 @@ def run_in_processes(cfg: RunupConfig, order: list[str] | None = None,
     ``during(running)`` is called once every process is started (e.g. to kill
     one of them mid-run); the nodes that do not end on their own get
     ``stop_signal`` at the end."""
-    cmds = node_commands(cfg)
+    keydir = None
+    if getattr(cfg, "authenticate", False):
+        import tempfile
+
+        from agb_plant_sim.loop_auth import write_key
+        keydir = tempfile.mkdtemp(prefix="agb-loop-key-")          # mode 0700
+        write_key(Path(keydir) / "loop.key")
+    cmds = node_commands(cfg, str(Path(keydir) / "loop.key") if keydir else None)
     order = [n for n in (order or ["recorder", "runup", "controller", "valve", "plant"]) if n in cmds]
     env = dict(os.environ)
     env.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
@@ -154,12 +163,14 @@ def run_in_processes(cfg: RunupConfig, order: list[str] | None = None,
         for p in procs.values():
             if p.poll() is None:
                 p.send_signal(stop_signal)
-        for name, p in procs.items():
+        for p in procs.values():
             try:
                 p.wait(timeout=30)
             except subprocess.TimeoutExpired:
                 p.kill()
                 p.wait()
+    if keydir is not None:
+        shutil.rmtree(keydir, ignore_errors=True)
     logs = {}
     for name, f in files.items():
         f.seek(0)
@@ -177,7 +188,7 @@ def expected_steps(cfg: RunupConfig) -> int:
 
     from agb_plant_sim.params import load
     from agb_tools.runup_node import profile_duration
-    p = load("plant", cfg.plant_overrides)
+    p = load("agb_plant_sim:plant", cfg.plant_overrides)
     dt = p.float("step.dt", positive=True)
     spinup = p.float("speed.max_acceleration", positive=True)
     duration = profile_duration(cfg.start_rpm, cfg.end_rpm, cfg.rate_rpm_s, cfg.dwell, cfg.hold, spinup) + 0.01

@@ -44,7 +44,7 @@ def run_staircase(bag: str | Path, closed_loop: bool, step_v: float = 1.0, dwell
     import rclpy
     from rclpy.node import Node
 
-    from agb_msgs.msg import ValveCommand, ValveState
+    from agb_msgs.msg import ValveCommand, ValveState  # type: ignore[attr-defined]
     from agb_plant_sim.loop_link import LoopLink, new_id
     from agb_plant_sim.ros_common import STREAM_PUB, STREAM_SUB, make_executor
     from agb_plant_sim.valve_node import ValveNode
@@ -53,7 +53,7 @@ def run_staircase(bag: str | Path, closed_loop: bool, step_v: float = 1.0, dwell
     P = rclpy.parameter.Parameter
     ctx = rclpy.context.Context()
     rclpy.init(context=ctx, args=[])
-    nodes = []
+    nodes: list[Node] = []
     try:
         ov = [*(valve_overrides or []), f"pd.enabled={'true' if closed_loop else 'false'}"]
         valve = ValveNode(context=ctx, namespace=namespace, parameter_overrides=[P("overrides", value=ov)])
@@ -141,11 +141,9 @@ def plot_staircases(path: str | Path, ol: dict, cl: dict, w_ol: float, w_cl: flo
                     u_max: float = 10.0) -> Path:
     """Fig. 2.9 from the bags: settled extension against the stair voltage,
     open loop and with the PD loop, plus every recorded sample (thin)."""
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
     from agb_tools.figures import save_figure
+    from agb_tools.plotting import pyplot
+    plt = pyplot()
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     um = 1e6

@@ -18,12 +18,11 @@ import shutil
 import subprocess
 import sys
 
-import numpy as np
 import pytest
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
-from agb_msgs.msg import (ControllerStatus, DiscDisplacement, ImpactForce, PlantStatus, ValveCommand,
+from agb_msgs.msg import (DiscDisplacement, ImpactForce, PlantStatus, ValveCommand,
                           ValveState)
 from loop_peers import FakePeer, new_id, wait_paired
 
@@ -84,7 +83,8 @@ def free_plant(executor, ros_context):
     from agb_plant_sim.plant_node import PlantNode
     plant = PlantNode(context=ros_context, parameter_overrides=[
         Parameter("overrides", value=["model=equivalent_2dof", "loop.valves=internal"]),
-        Parameter("lockstep", value=False)])
+        Parameter("lockstep", value=False),
+        Parameter("allowed_callers", value=["*"])])    # the probe calls trigger_impact (no loop key)
     from agb_plant_sim.ros_common import STATE_SUB, STREAM_SUB
     probe = Node("probe", context=ros_context)
     disp, status = [], []
