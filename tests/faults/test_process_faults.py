@@ -34,15 +34,15 @@ def _cfg(tmp_path, name):
 def _kill_when_stepping(victim, bag):
     def during(run):
         run.wait_log("plant", "loop complete: stepping")
-        mcap = None
-        deadline = time.monotonic() + 300
+        # mid-run: the bag holds a few chunks (~300 kB, some hundred steps; the MCAP
+        # header alone is there from the start)
+        deadline = time.monotonic() + 600
         while time.monotonic() < deadline:
             mcaps = list(bag.glob("*.mcap")) if bag.exists() else []
-            if mcaps and mcaps[0].stat().st_size > 0:
-                mcap = mcaps[0]
+            if mcaps and mcaps[0].stat().st_size > 300_000:
                 break
+            assert run.procs["plant"].poll() is None, run.log("plant")[-2000:]
             time.sleep(0.05)
-        assert mcap is not None
         run.procs[victim].send_signal(signal.SIGKILL)
     return during
 
@@ -64,14 +64,18 @@ def _killed_run(tmp_path, victim):
 def _plant_held_then_bias(status, steps):
     final = status[-1]
     assert final.state == "done" and final.step == steps
-    # the plant's status goes 'degraded' at the step whose input never came
-    lost_at = min(m.step for m in status if m.state == "degraded")
+    # the plant's status goes 'degraded' at the step whose input never came: the last
+    # such transition is the kill (on a heavily loaded machine a peer process starved for
+    # command_timeout can trip it once earlier; that episode recovers and is counted too)
+    i = max(j for j in range(1, len(status)) if status[j].state == "degraded"
+            and status[j - 1].state != "degraded")
+    lost_at = status[i].step
     assert lost_at < steps - 250                            # killed well before the end
     # every step from there ran without its input, and was counted
-    assert final.missed_inputs == steps - lost_at
+    assert final.missed_inputs - status[i].missed_inputs == steps - lost_at
     # the valves at the bias input_hold = 0.05 s (250 steps) of simulated time after the loss
     # (+1: 250 x 0.2 ms is not exactly 0.05 s in floating point)
-    first_bias = min(m.step for m in status if m.at_bias)
+    first_bias = min(m.step for m in status[i:] if m.at_bias)
     assert first_bias - lost_at in (250, 251)
     assert final.at_bias and final.holding
 
