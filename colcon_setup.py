@@ -23,13 +23,15 @@ setup(
     name=pkg,
     version=project["project"]["version"],
     packages=find_packages(include=[pkg, f"{pkg}.*"]),
-    package_data={pkg: ["config/*.yaml"]},
+    package_data={pkg: ["config/*.yaml", "config/*.json"]},
     data_files=[
         ("share/ament_index/resource_index/packages", [f"resource/{pkg}"]),
         (f"share/{pkg}", ["package.xml"]),
     ],
     install_requires=["setuptools"],
-    extras_require={"test": ["pytest"]},
+    # opt-in extras of agb_tools (pyproject's optional dependencies): sweep (Dask, Parquet), live (Foxglove)
+    extras_require={"test": ["pytest"], **({k: project["project"]["optional-dependencies"][k] for k in ("sweep", "live")}
+                                          if pkg == "agb_tools" else {})},
     zip_safe=False,
     entry_points={"console_scripts": [f"{exe}={scripts[cs]}" for exe, cs in nodes.items()]
                   + (["agb=agb_tools.cli:main"] if pkg == "agb_tools" else [])},

@@ -61,6 +61,8 @@ class RunupConfig:
     namespace: str = "/agb"
     overwrite: bool = True
     network: bool = False             # False: ROS discovery limited to this host (README threat model)
+    live_port: int | None = None      # serve the run live to Foxglove on this port (live_view.py); 0: any free port
+    live_wait: float = 0.0            # [s] with live_port: wait up to this long for a client to subscribe
 
 
 @dataclass
@@ -76,6 +78,7 @@ class RunupResult:
     missed_commands: int
     valves: str = "node"              # where the valve model ran: node | internal
     foreign_messages: int = 0         # dropped by the loop's nodes as not from the run
+    live: dict | None = None          # live view: url and messages sent per channel
 
 
 class _StopOnSignal:
@@ -135,6 +138,7 @@ def run_runup(cfg: RunupConfig, progress=None) -> RunupResult:
     ctx = rclpy.context.Context()
     rclpy.init(context=ctx, args=[])
     nodes = []
+    server = live = None
     try:
         ns = cfg.namespace
         plant = PlantNode(context=ctx, namespace=ns, parameter_overrides=[
@@ -165,6 +169,15 @@ def run_runup(cfg: RunupConfig, progress=None) -> RunupResult:
             stamp_fn=lambda: int(round(plant.sim.k * plant.dt * 1e9)),
             parameter_overrides=[P("overwrite", value=cfg.overwrite)])
         nodes.append(recorder)
+        if cfg.live_port is not None:
+            from agb_tools.live_view import LAYOUT, LiveServer, LiveView
+            server = LiveServer(port=cfg.live_port)
+            live = LiveView(recorder, server, ns, topics, stamp_fn=recorder.stamp_fn, dt=plant.dt)
+            print(f"live view: {server.url} (Foxglove: open connection -> Foxglove WebSocket; "
+                  f"layout {LAYOUT})", file=sys.stderr, flush=True)
+            if cfg.live_wait > 0 and not server.subscribed.wait(cfg.live_wait):
+                print(f"live view: no client within {cfg.live_wait:g} s; running anyway", file=sys.stderr,
+                      flush=True)
 
         ex = make_executor(ctx)
         for n in nodes:
@@ -192,10 +205,13 @@ def run_runup(cfg: RunupConfig, progress=None) -> RunupResult:
                            touchdown_samples=runup.touchdowns, max_radius=runup.max_radius,
                            rejected_commands=plant.rejected_commands,
                            missed_commands=plant.missed_commands, valves=valves,
-                           foreign_messages=sum(getattr(n, "foreign", 0) for n in nodes))
+                           foreign_messages=sum(getattr(n, "foreign", 0) for n in nodes),
+                           live=None if live is None else {"url": server.url, "sent": dict(live.sent)})
     finally:
         for n in reversed(nodes):       # recorder first: the bag is closed on every path
             n.destroy_node()
+        if server is not None:
+            server.stop()
         rclpy.try_shutdown(context=ctx)
 
 

@@ -24,6 +24,12 @@ def register(sub, common):
     p.add_argument("--network", action="store_true",
                    help="let the nodes discover peers on the network (default: this host only, "
                         "ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST)")
+    p.add_argument("--live", action="store_true",
+                   help="serve the run-up live to Foxglove over its WebSocket protocol (needs foxglove-sdk, "
+                        "agb[live]); layout: agb_tools/config/foxglove_layout.json")
+    p.add_argument("--live-port", type=int, default=8765, help="with --live: port on 127.0.0.1 (default 8765; 0: any)")
+    p.add_argument("--live-wait", type=float, default=0.0, metavar="SECONDS",
+                   help="with --live: wait up to this long for a client to subscribe before the run starts")
     p.add_argument("--quiet", action="store_true", help="no progress lines")
     p.set_defaults(func=run)
 
@@ -44,6 +50,15 @@ def run(args) -> Result:
     if args.end_rpm <= args.start_rpm or args.rate <= 0:
         raise UserError("need --to > --from and --rate > 0")
     ns = _namespace(args.namespace)
+    if args.live:
+        if not 0 <= args.live_port <= 65535:
+            raise UserError(f"--live-port must be 0..65535, got {args.live_port}")
+        if not (math.isfinite(args.live_wait) and args.live_wait >= 0):
+            raise UserError(f"--live-wait must be a finite number >= 0, got {args.live_wait}")
+        try:
+            import foxglove  # noqa: F401
+        except ImportError:
+            raise UserError("--live needs the foxglove-sdk package: pip install foxglove-sdk (or agb[live])") from None
     plant = load("plant", args.overrides)           # validates the overrides up front
     limit = plant.float("limits.displacement", positive=True)
     max_rpm = plant.float("speed.max_omega") * 60 / (2 * math.pi)
@@ -57,7 +72,8 @@ def run(args) -> Result:
         res = run_runup(RunupConfig(mode=mode, start_rpm=args.start_rpm, end_rpm=args.end_rpm,
                                     rate_rpm_s=args.rate, bag=bag, plant_overrides=args.overrides,
                                     controller_overrides=args.controller_overrides, namespace=ns,
-                                    network=args.network),
+                                    network=args.network, live_port=args.live_port if args.live else None,
+                                    live_wait=args.live_wait),
                         progress=None if args.quiet or args.json else print_progress)
         # post-run analysis streamed over the bag (bounded memory; `agb analyze --bag` is the same)
         an = analyze_runup(bag, namespace=ns, wf_window=0.1)
@@ -75,7 +91,8 @@ def run(args) -> Result:
                       "sync_1x_at_7000rpm_m": at7k, "missed_commands": res.missed_commands,
                       "waterfall_1x_energy_share": share_1x, "live_max_radius_m": res.max_radius,
                       "bag_samples": an.samples, "bag_step_gaps": an.join_gaps, "valves": res.valves,
-                      "foreign_messages": res.foreign_messages, "command_on_rail_fraction": on_rail}
+                      "foreign_messages": res.foreign_messages, "command_on_rail_fraction": on_rail,
+                      "live": res.live}
         lines.append(f"{mode:>4}: peak {env['peak'][i] * 1e6:7.2f} um at {env['rpm'][i]:6.0f} rpm, "
                      f"1X at 7000 rpm {at7k * 1e6 if at7k is not None else float('nan'):6.2f} um, "
                      f"touchdown samples {res.touchdown_samples}, 1X share {share_1x * 100:.0f} %, "
