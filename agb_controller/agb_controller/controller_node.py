@@ -28,6 +28,7 @@ against an actuator that does not act.
 from __future__ import annotations
 
 import time
+from functools import partial
 
 import numpy as np
 from rclpy.node import Node
@@ -41,6 +42,10 @@ from agb_plant_sim.ros_common import (STATE_PUB, STATE_SUB, STREAM_PUB, STREAM_S
                                       load_node_params, run_node)
 
 _U32 = 2**32 - 1
+#: bounds of a gain changed at run time (both channels): far beyond any gain of controller.yaml
+#: (|kp| <= 0.34e6 V/m, |ki| <= 700 V/(m s), kd <= 125 V s/m), so only a slip (a missing exponent,
+#: an extra factor of 1e3) or a non-number is refused
+GAIN_LIMITS = {"kp": (-1e7, 1e7), "ki": (-1e6, 1e6), "kd": (-1e4, 1e4)}
 
 
 #: the controller's health on /diagnostics (diagnostics.py)
@@ -57,7 +62,15 @@ DIAGNOSTICS = [
 class ControllerNode(Node):
     def __init__(self, **kwargs):
         super().__init__("controller", **kwargs)
-        self.params = load_node_params(self, "controller")
+        self.last_refusal = ""
+        # every controller.yaml value is a ROS parameter (pid.kp, watchdog, ...); these change at run time
+        runtime = {f"{sec}.{g}": partial(self._set_gain, sec, g) for sec in ("pid", "pid_retuned")
+                   for g in ("kp", "ki", "kd")}
+        runtime["p.kp"] = partial(self._set_gain, "p", "kp")
+        runtime["watchdog"] = self._set_watchdog
+        limits = {k: GAIN_LIMITS[k.split(".")[1]] for k in runtime if "." in k}
+        limits["watchdog"] = (1e-3, 60.0)
+        self.params = load_node_params(self, "controller", runtime=runtime, exclude=("mode",), limits=limits)
         self.watchdog = self.params.float("watchdog", positive=True)
         self.reference = np.array(self.params.floats("reference", 2))
         self.mode = ""
@@ -94,7 +107,8 @@ class ControllerNode(Node):
                 "rejected_measurements": self.rejected, "duplicate_measurements": self.duplicates,
                 "stale_measurements": self.stale, "foreign_messages": self.link.foreign,
                 "refused_calls": self.refused, "saturated": bool(any(self.ctrl.saturated)),
-                "watchdog_tripped": self.tripped, "actuator_lost": self.actuator_lost}
+                "watchdog_tripped": self.tripped, "actuator_lost": self.actuator_lost,
+                "last_refusal": self.last_refusal}
 
     # -- parameters and mode ---------------------------------------------------
     def _set_mode(self, mode: str) -> None:
@@ -104,6 +118,27 @@ class ControllerNode(Node):
     def _set_status_every(self, n: int) -> None:
         self.status_every = n
 
+    def _set_gain(self, section: str, gain: str, value: list) -> None:
+        """A runtime change of ``section.gain`` (both channels): the running
+        controller takes it in place (its integral and filter states kept)
+        when it is the mode in force; a later mode change uses it too."""
+        self.params = self.params.with_overrides({f"{section}.{gain}": list(value)})
+        if self.mode == section and hasattr(self.ctrl, gain):
+            setattr(self.ctrl, gain, np.asarray(value, float))
+        self.get_logger().info(f"{section}.{gain} -> {list(value)}")
+
+    def _set_watchdog(self, value: float) -> None:
+        self.watchdog = value
+
+    def on_parameter_refused(self, reason: str) -> None:
+        """A refused parameter change (ros_common.declare_params): counted, on /diagnostics."""
+        self.refused += 1
+        self.last_refusal = reason
+        self.get_logger().warning(f"refused parameter change: {reason}")
+        diag = getattr(self, "diagnostics", None)
+        if diag is not None:
+            diag.update()
+
     def _on_set_mode(self, req, resp):
         resp.previous_mode = self.mode
         from rclpy.parameter import Parameter
@@ -112,10 +147,7 @@ class ControllerNode(Node):
         resp.message = f"mode {req.mode}" if res.successful else res.reason
         if res.successful:
             self.get_logger().info(f"controller mode {resp.previous_mode} -> {req.mode}")
-        else:
-            self.refused += 1
-            self.diagnostics.update()
-        return resp
+        return resp                   # a refusal is counted by on_parameter_refused
 
     # -- loop -------------------------------------------------------------------
     def _on_session(self, old: int, new: int) -> None:

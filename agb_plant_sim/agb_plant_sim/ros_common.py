@@ -104,7 +104,9 @@ class Spec:
     hi: float | None = None
     lo_open: bool = False
     choices: tuple[str, ...] | None = None
-    runtime: str | None = None
+    runtime: str | Callable | None = None
+    read_only: bool = False        # declared read-only (ROS refuses a change itself)
+    length: int | None = None      # number lists: exactly this many values
 
     @property
     def kind(self) -> str:
@@ -118,6 +120,10 @@ class Spec:
         if isinstance(d, str):
             return "str"
         if isinstance(d, list):
+            if d and all(isinstance(x, (int, float)) and not isinstance(x, bool) for x in d):
+                return "int[]" if all(isinstance(x, int) for x in d) else "float[]"
+            if d and all(isinstance(x, bool) for x in d):
+                return "bool[]"
             return "str[]"
         raise TypeError(f"unsupported parameter default {d!r}")
 
@@ -148,6 +154,29 @@ class Spec:
             if self.choices is not None and value not in self.choices:
                 raise ValueError(f"must be one of {', '.join(self.choices)}; got {value!r}")
             return value
+        if k in ("float[]", "int[]", "bool[]"):
+            value = list(value) if hasattr(value, "__len__") and not isinstance(value, str) else value
+            if not isinstance(value, list):
+                raise ValueError(f"expected a list, got {value!r}")
+            if self.length is not None and len(value) != self.length:
+                raise ValueError(f"expected {self.length} values, got {len(value)}")
+            if k == "bool[]":
+                if not all(isinstance(x, bool) for x in value):
+                    raise ValueError(f"expected true/false values, got {value!r}")
+                return value
+            out = []
+            for x in value:
+                if isinstance(x, bool) or not isinstance(x, (int, float)) or (k == "int[]" and not isinstance(x, int)):
+                    raise ValueError(f"expected {'integers' if k == 'int[]' else 'numbers'}, got {value!r}")
+                x = int(x) if k == "int[]" else float(x)
+                if not math.isfinite(x):
+                    raise ValueError(f"values must be finite, got {value!r}")
+                if self.lo is not None and (x <= self.lo if self.lo_open else x < self.lo):
+                    raise ValueError(f"values must be {'>' if self.lo_open else '>='} {self.lo:g}, got {x:g}")
+                if self.hi is not None and x > self.hi:
+                    raise ValueError(f"values must be <= {self.hi:g}, got {x:g}")
+                out.append(x)
+            return out
         if not isinstance(value, (list, tuple)) or not all(isinstance(s, str) for s in value):
             raise ValueError(f"expected a list of strings, got {value!r}")
         out = [s for s in value if s.strip()]
@@ -165,10 +194,12 @@ class Spec:
                         f"{'inf' if self.hi is None else f'{self.hi:g}'}]")
         if self.choices:
             text.append("one of " + ", ".join(self.choices))
+        if self.length is not None:
+            text.append(f"{self.length} values")
         if self.runtime is None:
             text.append("fixed after start-up")
         d = ParameterDescriptor(name=self.name, description=self.description,
-                                additional_constraints="; ".join(text))
+                                additional_constraints="; ".join(text), read_only=self.read_only)
         if self.kind == "float" and self.lo is not None and self.hi is not None:
             d.floating_point_range = [FloatingPointRange(from_value=float(self.lo), to_value=float(self.hi))]
         if self.kind == "int" and self.lo is not None and self.hi is not None:
@@ -208,31 +239,86 @@ def declare_params(node, specs: Iterable[Spec]) -> dict[str, Any]:
             try:
                 v = s.check(p.value)
             except ValueError as exc:
-                return SetParametersResult(successful=False, reason=f"{p.name}: {exc}")
+                return refuse(f"{p.name}: {exc}")
             if s.runtime is None:
                 if v == values[s.name]:
                     continue
-                return SetParametersResult(successful=False,
-                                           reason=f"{p.name} is fixed after start-up (restart the node to change it)")
+                return refuse(f"{p.name} is fixed after start-up (restart the node to change it)")
             staged.append((s, v))
         for s, v in staged:
             try:
-                getattr(node, s.runtime)(v)
+                (s.runtime if callable(s.runtime) else getattr(node, s.runtime))(v)
             except ValueError as exc:
-                return SetParametersResult(successful=False, reason=f"{s.name}: {exc}")
+                return refuse(f"{s.name}: {exc}")
             values[s.name] = v
         return SetParametersResult(successful=True)
+
+    def refuse(reason: str):
+        from rcl_interfaces.msg import SetParametersResult
+        hook = getattr(node, "on_parameter_refused", None)
+        if hook is not None:
+            hook(reason)
+        return SetParametersResult(successful=False, reason=reason)
 
     node.add_on_set_parameters_callback(on_set)
     return values
 
 
-def load_node_params(node, default_file: str) -> Params:
-    """Declare ``params_file`` and ``overrides`` on ``node`` and load the file."""
+def file_leaves(params: Params) -> list[tuple[str, Any]]:
+    """(dotted path, value) of every leaf of a parameter file that a ROS
+    parameter can hold: numbers, booleans, strings, non-empty lists of one of
+    them. Empty lists, nulls and nested lists stay file-only (``overrides``)."""
+    out: list[tuple[str, Any]] = []
+
+    def walk(d, prefix):
+        for k, v in d.items():
+            path = f"{prefix}{k}"
+            if isinstance(v, dict):
+                walk(v, path + ".")
+            elif isinstance(v, (bool, int, float, str)):
+                out.append((path, v))
+            elif isinstance(v, list) and v and all(isinstance(x, (bool, int, float, str)) for x in v):
+                kinds = {bool if isinstance(x, bool) else (str if isinstance(x, str) else float) for x in v}
+                if len(kinds) == 1:
+                    out.append((path, list(v)))
+    walk(params.to_dict(), "")
+    return out
+
+
+def load_node_params(node, default_file: str, runtime: dict[str, Callable] | None = None,
+                     exclude: Iterable[str] = (), limits: dict[str, tuple] | None = None) -> Params:
+    """Declare ``params_file`` and ``overrides`` on ``node``, load the file,
+    then declare every leaf of it (:func:`file_leaves`) as a ROS parameter
+    named by its YAML path (``pid.kp``, ``limits.displacement``): its value
+    in the file (after ``overrides``) is the default, ``--ros-args -p
+    name:=value`` and ``--params-file FILE`` (``<node>: ros__parameters:``
+    nested as in the package YAML) override it, and the returned Params hold
+    the result, so the node reads every value as before. The descriptor
+    says the file and path, the type, ``limits[path]`` = (lo, hi) if given,
+    the list length, and read-only unless ``runtime[path]`` is a callable
+    that applies a change while the node runs (it may raise ValueError to
+    refuse it; the change is validated by the type, length and limits
+    first). Paths in ``exclude`` are not declared (the node declares them
+    itself)."""
     v = declare_params(node, [
         Spec("params_file", default_file, "parameter file: a short name (config/<name>.yaml) or a path"),
         Spec("overrides", [""], "KEY=VALUE overrides of the parameter file")])
-    return load(v["params_file"], v["overrides"])
+    params = load(v["params_file"], v["overrides"])
+    runtime, limits, skip = runtime or {}, limits or {}, set(exclude)
+    specs = []
+    for path, value in file_leaves(params):
+        if path in skip or path in ("params_file", "overrides"):
+            continue
+        lo, hi = limits.get(path, (None, None))
+        fn = runtime.get(path)
+        specs.append(Spec(path, value, f"{params.source}: {path}", lo=lo, hi=hi, runtime=fn,
+                          read_only=fn is None, length=len(value) if isinstance(value, list) else None))
+    unknown = sorted(set(runtime) - {s.name for s in specs})
+    if unknown:
+        raise ValueError(f"runtime parameters {unknown} are not leaves of {params.source}")
+    got = declare_params(node, specs)
+    changed = {k: val for k, val in got.items() if val != params.get_any(k)}
+    return params.with_overrides(changed) if changed else params
 
 
 # ---------------------------------------------------------------------------
