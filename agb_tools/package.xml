@@ -10,6 +10,8 @@
   <exec_depend>rclpy</exec_depend>
   <exec_depend>std_msgs</exec_depend>
   <exec_depend>agb_msgs</exec_depend>
+  <exec_depend>rosgraph_msgs</exec_depend>
+  <exec_depend>ament_index_python</exec_depend>
   <exec_depend>agb_plant_sim</exec_depend>
   <exec_depend>agb_controller</exec_depend>
   <exec_depend>agb_identification</exec_depend>
