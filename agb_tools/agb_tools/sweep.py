@@ -308,7 +308,9 @@ def run_sweep(spec: SweepSpec, out: Path, *, backend: str = "local", workers: in
 
     nworkers = 1
     finished = 0
-    if backend == "serial" and client is None:
+    if not tasks:
+        pass                                           # all done: no cluster to start
+    elif backend == "serial" and client is None:
         for gid, shared, pts in tasks:
             rows = run_group(shared, [_strip(p) for p in pts], spec.settings, cal)
             finish(gid, pts, rows)
