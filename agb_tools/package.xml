@@ -12,6 +12,7 @@
   <exec_depend>agb_msgs</exec_depend>
   <exec_depend>rosgraph_msgs</exec_depend>
   <exec_depend>ament_index_python</exec_depend>
+  <exec_depend>agb_common</exec_depend>
   <exec_depend>agb_plant_sim</exec_depend>
   <exec_depend>agb_controller</exec_depend>
   <exec_depend>agb_identification</exec_depend>

@@ -4,15 +4,11 @@ interruption, and the same results on a Dask LocalCluster and on a scheduler
 with two workers started as separate processes."""
 from __future__ import annotations
 
-import json
-import math
 import os
 import socket
 import subprocess
 import sys
-import time
 
-import numpy as np
 import pytest
 
 pytest.importorskip("pyarrow")          # the sweep extra (scripts/setup.sh installs it)

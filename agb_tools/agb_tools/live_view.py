@@ -93,13 +93,13 @@ class LiveServer:
 
         self.context = foxglove.Context()
         self.server = foxglove.start_server(name=name, host=host, port=port, context=self.context,
-                                            server_listener=_Listener())
+                                            server_listener=_Listener())  # type: ignore[arg-type]
         self.port = self.server.port
         self.url = f"ws://{host}:{self.port}"
 
     def channel(self, topic: str, msgtype: str | None = None, msgdef: str | None = None, json_schema=None):
         fg = self.foxglove
-        if msgtype is not None:
+        if msgtype is not None and msgdef is not None:
             return fg.Channel(topic, message_encoding="cdr", context=self.context,
                               schema=fg.Schema(name=msgtype, encoding="ros2msg", data=msgdef.encode()))
         return fg.Channel(topic, message_encoding="json", context=self.context,

@@ -43,6 +43,7 @@ from __future__ import annotations
 import math
 import time
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
@@ -73,7 +74,7 @@ class StudySettings:
 @dataclass
 class BearingPoint:
     """The linearised rig at one bearing point."""
-    model: object                 # RotorModel with the tabulated MRE bearing
+    model: Any                    # RotorModel with the tabulated MRE bearing
     speeds_rpm: np.ndarray
     K: np.ndarray                 # [n, 2, 2]
     D: np.ndarray
@@ -116,21 +117,24 @@ def solve_bearing_point(rotor_overrides, bearing_overrides, st: StudySettings) -
     from agb_plant_sim.rotor.rig import build_rig, gas_bearing_static_load
 
     t0 = time.perf_counter()
-    fe = load("plant").section("fe_linear")
-    rp = load("rotor", list(fe.strings("rotor_overrides")) + list(rotor_overrides))
-    bp = load("bearing", list(fe.strings("bearing_overrides")) + list(bearing_overrides))
+    fe = load("agb_plant_sim:plant").section("fe_linear")
+    rp = load("agb_plant_sim:rotor", list(fe.strings("rotor_overrides")) + list(rotor_overrides))
+    bp = load("agb_plant_sim:bearing", list(fe.strings("bearing_overrides")) + list(bearing_overrides))
     gb = GasBearing(bp)
     rig = build_rig(rp)
     w = gas_bearing_static_load(rig)
     speeds = np.asarray(sorted(st.speeds_rpm), float)
-    K, D, B, ecc = [], [], [], []
+    ks, ds, bs, ecc = [], [], [], []
     e0 = (0.0, 0.0)
     for rpm in speeds:
         eq = gb.equilibrium(w, 0.0, rpm * RPM, e0=e0)
         c = gb.coefficients(eq.eX, eq.eY, rpm * RPM, static=eq.static)
         e0 = (eq.eX, eq.eY)
-        K.append(c.K), D.append(c.D), B.append(c.B), ecc.append(math.hypot(eq.eX, eq.eY) / gb.h0)
-    K, D, B = np.array(K), np.array(D), np.array(B)
+        ks.append(c.K)
+        ds.append(c.D)
+        bs.append(c.B)
+        ecc.append(math.hypot(eq.eX, eq.eY) / gb.h0)
+    K, D, B = np.array(ks), np.array(ds), np.array(bs)
     tb = TableBearing(node=rp.int("gas_bearing.node"), speeds=speeds * RPM, K=K, D=D)
     model = build_rig(rp, gas_bearing=tb)
     return BearingPoint(model, speeds, K, D, B, np.array(ecc), time.perf_counter() - t0)
@@ -199,7 +203,7 @@ def evaluate_group(bearing_key: dict, points: list[dict], st: StudySettings) -> 
     bearing has no equilibrium gets ``error`` and NaN results."""
     from agb_plant_sim.params import load
     rotor_ov, bearing_ov, _ = split_overrides(bearing_key)
-    cp = load("controller")
+    cp = load("agb_controller:controller")
     ts = cp.float("sample_time", positive=True)
     base = {g: np.array(cp.floats(f"{st.controller}.{g}", 2)) for g in GAIN_NAMES}
     cutoff = cp.float(f"{st.controller}.derivative_cutoff", positive=True)
@@ -227,7 +231,7 @@ def evaluate_group(bearing_key: dict, points: list[dict], st: StudySettings) -> 
         t1 = time.perf_counter()
         _, _, g = split_overrides(p)
         gains = {k: np.broadcast_to(np.asarray(g.get(k, base[k]), float), (2,)).copy() for k in GAIN_NAMES}
-        row = dict(shared)
+        row: dict[str, Any] = dict(shared)
         if F is not None:
             row.update(closed_loop(F, G, C, gains, cutoff, ts, st, ol))
         row["error"] = error

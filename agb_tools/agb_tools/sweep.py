@@ -142,7 +142,7 @@ def points_of(doc: dict, where: str = "spec") -> list[dict]:
 def load_spec(path: str | Path) -> SweepSpec:
     import yaml
 
-    from agb_plant_sim.params import _yaml_load        # YAML with 1e5-style floats, as the parameter files
+    from agb_common.params import yaml_load as _yaml_load   # YAML with 1e5-style floats, as the parameter files
     path = Path(path)
     try:
         doc = _yaml_load(path.read_text())
@@ -172,7 +172,8 @@ def context_digest(settings: StudySettings) -> str:
     """What every result depends on besides the point: study settings, calibration
     in force and the parameter files' contents."""
     from agb_plant_sim.params import calibration_digest, load
-    files = [load(n).digest() for n in ("plant", "rotor", "bearing", "controller")]
+    files = [load(n).digest() for n in ("agb_plant_sim:plant", "agb_plant_sim:rotor", "agb_plant_sim:bearing",
+                                          "agb_controller:controller")]
     return _digest([asdict(settings), calibration_digest(), files])
 
 
@@ -352,10 +353,10 @@ def run_sweep(spec: SweepSpec, out: Path, *, backend: str = "local", workers: in
                     progress(done, len(keyed), finished, ngroups, t0)
         finally:
             if own is not None:
-                cluster = getattr(own, "cluster", None)
+                own_cluster = getattr(own, "cluster", None)
                 own.close()
-                if cluster is not None and backend != "scheduler":
-                    cluster.close()
+                if own_cluster is not None and backend != "scheduler":
+                    own_cluster.close()
     wall = time.monotonic() - t0
     complete = done == len(keyed)
     res = None
@@ -379,11 +380,9 @@ def _strip(p: dict) -> dict:
 def sweep_figure(table, params: list[str], path: Path) -> str | None:
     """Critical speed, least closed-loop damping and upper gain margin against
     the first swept parameter, coloured by the second."""
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
     from agb_tools.figures import save_figure
+    from agb_tools.plotting import pyplot
+    plt = pyplot()
     cols = table.column_names
     if not params or params[0] not in cols:
         return None

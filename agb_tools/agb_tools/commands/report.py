@@ -123,7 +123,7 @@ def run(args) -> Result:
     for b in bags:
         if not b.is_dir():
             raise UserError(f"--bag {b}: not a bag folder")
-    limit = load("plant", args.overrides).float("limits.displacement", positive=True)
+    limit = load("agb_plant_sim:plant", args.overrides).float("limits.displacement", positive=True)
     sections = [_bag_section(b, out, limit, args.overrides) for b in bags]
     sections += [_sweep_section(Path(s), out) for s in sweeps]
     if validate.exists():

@@ -67,7 +67,7 @@ def run(args) -> Result:
         def col(k):
             return np.array([math.nan if v is None else float(v) for v in table.column(k).to_pylist()]) \
                 if k in table.column_names else np.array([])
-        summ = {}
+        summ: dict[str, object] = {}
         for k in ("crit1_rpm", "crit2_rpm", "ol_zeta1", "cl_zeta1", "cl_zeta2", "gm_up"):
             v = col(k)
             v = v[np.isfinite(v)]
