@@ -125,8 +125,9 @@ def table():
 
 
 def test_margins_table_across_speed_per_controller(table):
-    """Must-show (issue 14), measured (fitted rig; disk margin to 1.2 kHz, worst channel):
-    p 0.26-0.49, pid_retuned 0.33-0.95, lqr 0.57-0.86, lqr_scheduled 0.51-0.80; J4's PID
+    """Must-show (issue 14), measured over 0-12,000 rpm every 1,000 rpm (fitted rig; disk
+    margin to 1.2 kHz, worst channel): p 0.26-0.49, pid_retuned 0.90-0.95, lqr 0.72-0.86,
+    lqr_scheduled 0.73-0.81 (docs/notes/issue-14.md has the table); J4's PID
     diverges statically below ~9.5 krpm (README, controller.yaml: a real pole, +233 1/s at
     0 rpm with the valves) and has margin 0 there. The physical truths asserted: the
     stable controllers are stable at every speed with a positive margin; J4's PID's
@@ -173,8 +174,8 @@ def test_single_point_lqr_response_rises_above_off_past_10_krpm(table):
 @pytest.mark.xfail(strict=True, reason=(
     "model cannot meet it with J4's weights: steady 1X response of lqr_scheduled / off = 1.11 at 10,000, "
     "1.34 at 11,000, 1.35 at 12,000 rpm (single-point LQR 1.15 / 1.30 / 1.30). Cause, measured on the same "
-    "linear loop: not the design speed (the film coefficients, and so the scheduled gains, change < 6 % over "
-    "0-12 krpm: |K| 0.696-0.732e6) but the law's integral action (J4's R1 weights 25/25 on the error "
+    "linear loop: not the design speed (the scheduled gains change moderately over 0-12 krpm: |K| 0.696-0.732e6, "
+    "per channel ux +24 %, uy -10 %) but the law's integral action (J4's R1 weights 25/25 on the error "
     "integrals): the same scheduled gains with Ki = 0 give 0.76 / 0.99 / 1.07; the valves' lag adds ~10 % "
     "(without valves 1.00 / 1.26 / 1.32)"))
 def test_scheduled_lqr_response_after_the_critical_speeds_not_above_off(table):
@@ -218,13 +219,13 @@ def test_uncertainty_box_is_the_calibration_intervals():
 
 def test_worst_case_over_a_small_monte_carlo():
     """Must-show (issue 14), the small version (the CLI runs more: `agb control margins
-    --samples N --corners`): two Monte Carlo samples and the nominal model, each at the
-    small-signal and steepest valve slope, at 10,000 rpm: the scheduled LQR stays stable
-    and the worst case is no better than the nominal (it is among the cases)."""
-    cases = [dict()] + M.monte_carlo(2, seed=1)
+    --samples N --corners`): the nominal model, the steepest valve slope and two Monte
+    Carlo samples at 10,000 rpm: the scheduled LQR stays stable and the worst case is no
+    better than the nominal (it is among the cases)."""
+    cases = [dict(), {"valve_slope": M.UNCERTAINTY["valve_slope"][2]}] + M.monte_carlo(2, seed=1)
     r = M.robustness([10000.0], cases, ("lqr_scheduled",))
     x = r["modes"]["lqr_scheduled"]
-    assert len(x["disk_margin"]) == 6 and x["stable_fraction"] == 1.0
+    assert len(x["disk_margin"]) == 4 and x["stable_fraction"] == 1.0
     assert x["worst_disk_margin"] == min(x["disk_margin"]) <= x["disk_margin"][0]
     assert x["worst_zeta_pair1"] >= 0.2
 

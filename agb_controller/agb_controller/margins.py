@@ -40,8 +40,9 @@ and film stiffness and damping +-20 % (issue 14's default where the
 calibration gives no interval: clearance and speed dependence of the film);
 the valve-law exponent acts on B* as n / n_fit (B*/K ~ (h0/3) dlnCd/du,
 calibrate.py; dlnCd/du ~ n) and the stack slope on the valves over its
-whole range (small-signal to steepest branch). Worst case over the corners
-of the box and a Monte Carlo distribution (uniform in the box).
+whole range (small-signal to steepest branch). Worst case over the
+one-at-a-time ends, the corners of the box (``corners``, 2^7) and a Monte
+Carlo distribution (uniform in the box).
 """
 from __future__ import annotations
 
@@ -405,12 +406,15 @@ UNCERTAINTY = {
     "valve_exponent": (1.54, 2.09, 2.65),       # [-] idem, acts on B* as n / 2.09
     "film_k_scale": (0.8, 1.0, 1.2),            # [-] issue 14: film stiffness +-20 %
     "film_d_scale": (0.8, 1.0, 1.2),            # [-] issue 14: film damping +-20 %
+    # [V/V] the stacks' local slope (PIHysteresis.slope_range): nominal and low end the small-signal slope
+    # after a reversal, high end the steepest branch (a large command swing)
+    "valve_slope": (0.6045454545454546, 0.6045454545454546, 1.15),
 }
 
 
 @dataclass
 class Perturbation:
-    values: dict
+    values: dict                 # UNCERTAINTY names -> values (valve_slope is the loop's, not the model's)
 
     def full_model(self, rpm: float, plant_params: Params | None = None):
         """The full model at ``rpm`` with this perturbation (film K, D, B* of the
@@ -465,30 +469,28 @@ def monte_carlo(n: int, seed: int = 0) -> list[dict]:
 
 
 def robustness(rpms, samples: list[dict], modes=CONTROLLERS, cp: Params | None = None,
-               plant_params: Params | None = None, valve_slopes=None, progress=None) -> dict:
-    """:func:`speed_sweep` for every sample (dict of UNCERTAINTY values) and
-    every valve slope (default: the small-signal and the steepest slope):
-    per mode the smallest disk margin and first-pair damping over speeds, per
+               plant_params: Params | None = None, progress=None) -> dict:
+    """:func:`speed_sweep` for every sample (dict of UNCERTAINTY values; missing
+    ones nominal; ``valve_slope`` the stacks' slope): per mode the smallest disk
+    margin and first-pair damping and the largest growth over speeds, per
     sample, and the worst sample."""
     cp = cp if cp is not None else load("controller")
     plant_params = plant_params if plant_params is not None else load("plant")
-    slopes = list(small_signal_slope()) if valve_slopes is None else list(valve_slopes)
     res = {m: {"disk_margin": [], "zeta_pair1": [], "growth": [], "stable": []} for m in modes}
     cases = []
-    total = len(samples) * len(slopes)
     for si, smp in enumerate(samples):
         pert = Perturbation(smp)
-        for gi, g in enumerate(slopes):
-            rows = speed_sweep(rpms, modes, cp, plant_params, g,
-                               fm_factory=lambda r: pert.full_model(r, plant_params))
-            cases.append({"sample": smp, "valve_slope": g})
-            for m in modes:
-                res[m]["disk_margin"].append(min(r[m]["disk_margin"] for r in rows))
-                res[m]["zeta_pair1"].append(min(r[m]["zeta_min_pair1"] for r in rows))
-                res[m]["growth"].append(max(r[m]["growth_per_s"] for r in rows))
-                res[m]["stable"].append(all(r[m]["stable"] for r in rows))
-            if progress:
-                progress(si * len(slopes) + gi + 1, total)
+        g = float(smp.get("valve_slope", UNCERTAINTY["valve_slope"][1]))
+        rows = speed_sweep(rpms, modes, cp, plant_params, g,
+                           fm_factory=lambda r: pert.full_model(r, plant_params))
+        cases.append({"sample": dict(smp)})
+        for m in modes:
+            res[m]["disk_margin"].append(min(r[m]["disk_margin"] for r in rows))
+            res[m]["zeta_pair1"].append(min(r[m]["zeta_min_pair1"] for r in rows))
+            res[m]["growth"].append(max(r[m]["growth_per_s"] for r in rows))
+            res[m]["stable"].append(all(r[m]["stable"] for r in rows))
+        if progress:
+            progress(si + 1, len(samples))
     out = {"cases": cases, "rpms": list(map(float, rpms)), "modes": {}}
     for m in modes:
         r = {k: np.asarray(v) for k, v in res[m].items()}
@@ -496,6 +498,7 @@ def robustness(rpms, samples: list[dict], modes=CONTROLLERS, cp: Params | None =
         out["modes"][m] = {**{k: v.tolist() for k, v in r.items()},
                            "worst_disk_margin": float(r["disk_margin"].min()), "worst_case": cases[w],
                            "worst_zeta_pair1": float(r["zeta_pair1"].min()),
+                           "worst_zeta_case": cases[int(np.argmin(r["zeta_pair1"]))],
                            "stable_fraction": float(r["stable"].mean())}
     return out
 

@@ -88,10 +88,10 @@ def register(sub, common):
                    help="stack slope of the valves' small-signal model [V/V] (default: the slope after a "
                         "reversal, 0.60; 0 = no valves, quasi-static B*)")
     m.add_argument("--samples", type=int, default=0,
-                   help="Monte Carlo samples over the uncertainty box (margins.UNCERTAINTY), each at the "
-                        "small-signal and the steepest valve slope (default 0: nominal only)")
+                   help="Monte Carlo samples over the uncertainty box (margins.UNCERTAINTY; with the nominal "
+                        "model and each parameter at its ends; default 0: no uncertainty sweep)")
     m.add_argument("--corners", action="store_true",
-                   help="also every corner of the uncertainty box (2^6 x 2 slopes: minutes)")
+                   help="also every corner of the uncertainty box (2^7 cases: long)")
     m.add_argument("--robust-speeds", default="0,3000,6000,7500,9000,10500,12000",
                    help="speeds of the uncertainty sweep [rpm] (default 0,3000,6000,7500,9000,10500,12000)")
     m.add_argument("--seed", type=int, default=0, help="Monte Carlo seed (default 0)")
@@ -487,8 +487,8 @@ def cmd_margins(args) -> Result:
     if args.samples or args.corners:
         rsp = _speeds(args.robust_speeds)
         cases = [dict()]                                  # the nominal model
-        for k, (lo, _, hi) in M.UNCERTAINTY.items():       # one parameter at a time at its ends
-            cases += [{k: lo}, {k: hi}]
+        for k, (lo, nom, hi) in M.UNCERTAINTY.items():     # one parameter at a time at its ends
+            cases += [{k: v} for v in (lo, hi) if v != nom]
         cases += M.monte_carlo(args.samples, args.seed)
         if args.corners:
             cases += M.corners()
@@ -541,8 +541,7 @@ def _margins_text(d) -> str:
     rb = d["robustness"]
     if rb:
         L.append(f"uncertainty ({rb['n_cases']} cases: nominal, each parameter at its ends, Monte Carlo"
-                 f"{', corners' if rb['n_cases'] > 13 + 64 else ''}; each at valve slopes "
-                 f"{', '.join(f'{g:.2f}' for g in sorted({c['valve_slope'] for c in rb['cases']}))}) at "
+                 f"{', corners' if rb['n_cases'] >= 2 ** len(d['uncertainty_box']) else ''}) at "
                  f"{', '.join(f'{r:.0f}' for r in rb['rpms'])} rpm:")
         for m in names:
             x = rb["modes"][m]
@@ -551,8 +550,7 @@ def _margins_text(d) -> str:
                      f"stable in {100 * x['stable_fraction']:.0f} % of the cases; disk margin percentiles "
                      f"5/50/95 % {np.percentile(x['disk_margin'], 5):.3f}/{np.percentile(x['disk_margin'], 50):.3f}/"
                      f"{np.percentile(x['disk_margin'], 95):.3f}; worst at "
-                     + (", ".join(f"{k}={v:.4g}" for k, v in wc["sample"].items()) or "nominal")
-                     + f", slope {wc['valve_slope']:.2f}")
+                     + (", ".join(f"{k}={v:.4g}" for k, v in wc["sample"].items()) or "nominal"))
     L.append(f"sweep {d['timing_s']['sweep']:.1f} s, total {d['timing_s']['total']:.1f} s")
     return "\n".join(L)
 
@@ -632,8 +630,12 @@ def schedule_figure(sch, path, speeds=None) -> str:
     for j in range(min(K.shape[2] // 2, 4)):
         axes[1].plot(fine, K[:, 0, j], label=f"K ux, eta{j + 1}")
     axes[1].set_ylabel("K on the mode displacements [V/m]")
-    axes[2].plot(fine, norms["L"], label="|L| observer")
-    axes[2].plot(fine, norms["Ki"] * 1e3, label="|Ki| x 1e3")
+    axes[2].plot(fine, norms["L"], color="tab:blue", label="|L| observer (left)")
+    axes[2].set_ylabel("|L| observer")
+    ax_ki = axes[2].twinx()
+    ax_ki.plot(fine, norms["Ki"], color="tab:orange", label="|Ki| (right)")
+    ax_ki.set_ylabel("|Ki| [V/m per sample]")
+    ax_ki.legend(fontsize=7, loc="lower right")
     axes[2].set_xlabel("rotor speed [rpm] (dots: design points)")
     for ax in axes:
         if speeds is not None:
