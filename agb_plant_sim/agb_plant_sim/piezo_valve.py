@@ -120,7 +120,7 @@ class ValveParams:
     settle_steps: int = 250          # steps run at the bias on reset
 
     @classmethod
-    def from_params(cls, p) -> "ValveParams":
+    def from_params(cls, p) -> ValveParams:
         """Build from an :class:`agb_plant_sim.params.Params` of ``valve.yaml``."""
         travel = p.float("piezo.travel", positive=True)
         u_max = p.float("piezo.u_max", positive=True)
@@ -147,7 +147,7 @@ class ValveParams:
         p.str("hysteresis.model", choices=("prandtl_ishlinskii",))
         order = tuple(p.get_any("pairing.order"))
         if order != INJECTORS:
-            from agb_plant_sim.params import ParamError
+            from agb_common.params import ParamError
             raise ParamError(p.source, "pairing.order",
                              f"must be {list(INJECTORS)} (fixed by agb_msgs/ValveState), got {list(order)}")
         return v
@@ -277,7 +277,7 @@ class PiezoStacks:
                              prm.reference_feedforward)
         self.sensor_gain = prm.sensor_full_scale / prm.travel          # V/m
         if prm.dynamics == "second_order":
-            from agb_plant_sim.discretize import zoh
+            from agb_common.discretize import zoh
             wn = 2 * math.pi * prm.resonance_hz
             z = prm.damping_ratio
             Ad, Bd = zoh([[0.0, 1.0], [-wn * wn, -2 * z * wn]], [0.0, wn * wn], prm.sample_time)
@@ -396,7 +396,7 @@ class FourValves(_ValveBank):
         self.stacks = PiezoStacks(self.prm, 4)
 
     @classmethod
-    def from_params(cls, p, steps_per_command: int | None = None) -> "FourValves":
+    def from_params(cls, p, steps_per_command: int | None = None) -> FourValves:
         spc = p.int("node.steps_per_command", lo=1, hi=1000) if steps_per_command is None \
             else steps_per_command
         return cls(ValveParams.from_params(p), spc)
