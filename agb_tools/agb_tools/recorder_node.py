@@ -27,7 +27,9 @@ the rest decoded first. Without a key everything received is recorded.
 """
 from __future__ import annotations
 
+import time
 
+from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 
 from agb_plant_sim.diagnostics import WARN, Check, Diagnostics
@@ -45,6 +47,11 @@ from agb_tools.bag import BagError, BagWriter
 RECORD_QOS = STREAM_SUB
 #: how often the pending chunk is checked for age [s]
 FLUSH_CHECK = 0.1
+#: topics published once per loop step (by the plant and as the answers to it)
+LOOP_TOPICS = ("displacement", "speed", "valve_command", "valve_state")
+PLANT_TOPICS = ("displacement", "speed")
+#: with stop_after_plant_done: the longest wait for the loop's last samples after the plant's end [s]
+STOP_LIMIT = 30.0
 
 
 def qos_v9(q) -> dict:
@@ -68,7 +75,9 @@ class RecorderNode(Node):
             Spec("bag", bag or "bags/record", "output bag folder; must not exist unless overwrite is true"),
             Spec("topics", list(topics or ["displacement", "speed"]),
                  "topics to record (relative names resolve in the node's namespace)"),
-            Spec("overwrite", False, "replace an existing bag folder")])
+            Spec("overwrite", False, "replace an existing bag folder"),
+            Spec("stop_after_plant_done", False, "stop (close the bag, exit) once the paired plant is done "
+                 "and every per-step loop topic recorded has its last step")])
         if not v["topics"]:
             raise ParamError(f"node {self.get_fully_qualified_name()}", "parameter topics",
                              "give at least one topic to record")
@@ -91,16 +100,60 @@ class RecorderNode(Node):
         for topic, msgtype in (types or {}).items():
             self._subscribe(self.resolve_topic_name(topic), msgtype)
         self._discover()
-        self.create_timer(0.2, self._discover)
-        self.create_timer(FLUSH_CHECK, self.writer.flush_if_due)
+        # the recorder's housekeeping runs on wall time even with use_sim_time: the
+        # simulated clock starts only once the plant steps, which waits for the recorder
+        steady = Clock(clock_type=ClockType.STEADY_TIME)
+        self.create_timer(0.2, self._discover, clock=steady)
+        self.create_timer(FLUSH_CHECK, self.writer.flush_if_due, clock=steady)
         self.diagnostics = Diagnostics(self, "recorder", self.health,
                                        [Check("lost", WARN, "samples lost in transit"),
                                         Check("rejected", WARN, "forged or replayed messages not recorded")],
                                        hardware_id=str(self.writer.path))
-        self.create_timer(0.05, self._announce)
+        self.done = False
+        self.stop_after_plant_done = v["stop_after_plant_done"]
+        self._final_step: int | None = None
+        self._done_since: float | None = None
+        self._final_holding = False
+        if self.stop_after_plant_done:
+            from agb_msgs.msg import PlantStatus
+            from agb_plant_sim.ros_common import STATE_SUB
+            self.create_subscription(PlantStatus, "plant_status", self._on_plant_status, STATE_SUB)
+        self.create_timer(0.05, self._announce, clock=steady)
         self.get_logger().info(f"recording {self.wanted} into {bag}")
 
+    def _on_plant_status(self, msg) -> None:
+        if msg.state == "done" and self.link.session and msg.tag.session == self.link.session \
+                and msg.tag.sender == self.link.upstream and self._final_step is None:
+            self._final_step = int(msg.step)
+            self._done_since = time.monotonic()
+            # a plant that ended holding its input (the controller or the valve node gone)
+            # will get no answers to its last steps: wait for its own topics only
+            self._final_holding = bool(msg.holding)
+            self.get_logger().info(f"plant done at step {msg.step}: recording the loop's last answers")
+
+    def _check_done(self) -> None:
+        """With ``stop_after_plant_done``: done once every per-step loop topic
+        recorded has step ``final - 1`` (the plant's last measurement and the
+        answers to it were published before the plant stopped; they travel on
+        other writers, so each is waited for on its own), or, if one never
+        comes (lost, counted in the bag), ``STOP_LIMIT`` s after the plant's end. A
+        plant that ended holding its input (peer gone) is waited for on its own topics."""
+        if self._final_step is None or self.done:
+            return
+        last = self._final_step - 1
+        wait = PLANT_TOPICS if self._final_holding else LOOP_TOPICS
+        behind = [t for t in self.wanted if t.rsplit("/", 1)[-1] in wait
+                  and (t not in self.writer.tracks or self.writer.tracks[t].last is None
+                       or self.writer.tracks[t].last < last)]
+        if behind and time.monotonic() - self._done_since < STOP_LIMIT:
+            return
+        if behind:
+            self.get_logger().warning(f"stopping {STOP_LIMIT:g} s after the plant's end without step {last} "
+                                      f"of {', '.join(behind)}")
+        self.done = True
+
     def _announce(self) -> None:
+        self._check_done()
         missing = [t for t in self.wanted if t not in self._subs]
         if not self.link.session:
             self.link.announce("waiting", "a plant (session)")
