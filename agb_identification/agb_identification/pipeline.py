@@ -24,8 +24,10 @@ the warnings. :func:`identify_stream`
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from agb_identification.config import SampleLimits
 from agb_identification.grey_box import GreyBoxResult, IdentificationError, ImpactRecord, identify
@@ -45,7 +47,7 @@ class StreamResult:
     reference_samples: int
     warnings: list[str] = field(default_factory=list)
     missing: int = 0                     # samples of the stream missing or rejected
-    spans: dict = field(default_factory=dict)   # {"reference"|"vertical"|"horizontal": (k0, k1)}
+    spans: dict[str, tuple[int, int]] = field(default_factory=dict)   # {"reference"|"vertical"|"horizontal": (k0, k1)}
 
 
 def _runs(valid: np.ndarray, lo: int, hi: int) -> list[tuple[int, int]]:
@@ -62,10 +64,10 @@ def _complete_until(valid: np.ndarray, k0: int, stop: int) -> int:
     return k0 + int(bad[0]) if bad.size else stop
 
 
-def identify_stream(y, angle, omega, force, dt: float, *, window: float = 0.2, gap: float | None = None,
+def identify_stream(y: ArrayLike, angle: ArrayLike, omega: ArrayLike, force: ArrayLike, dt: float, *, window: float = 0.2, gap: float | None = None,
                     amplitude_fraction: float = 0.30, pre: int = 5, speed_tolerance: float = 0.01,
-                    min_reference: float = 0.02, onset_threshold: float = 0.05, valid=None,
-                    limits: SampleLimits | None = None, **fit_kwargs) -> StreamResult:
+                    min_reference: float = 0.02, onset_threshold: float = 0.05, valid: ArrayLike | None = None,
+                    limits: SampleLimits | None = None, **fit_kwargs: Any) -> StreamResult:
     """Identify from one stream (arrays of equal length N; see module doc).
     An impact starts where the force first exceeds ``onset_threshold`` of its
     peak. ``limits``: the physical sample range (default: identification.yaml)."""
@@ -120,7 +122,7 @@ def identify_stream(y, angle, omega, force, dt: float, *, window: float = 0.2, g
     runs = _runs(valid, 0, k_ref_end)
     need = int(np.ceil(min_reference / dt))
 
-    def need_for(a, b):
+    def need_for(a: int, b: int) -> int:
         w = float(np.mean(omega[a:b]))
         return max(need, int(np.ceil(2 * np.pi / (w * dt))) + 2) if w > 0 else need
 
@@ -156,7 +158,9 @@ def identify_stream(y, angle, omega, force, dt: float, *, window: float = 0.2, g
                 complete = (k, k0, end)
             elif longest is None or end - k0 >= longest[2] - longest[1]:
                 longest = (k, k0, end)
-        k, k0, end = complete if complete is not None else longest
+        chosen = complete if complete is not None else longest
+        assert chosen is not None        # every direction has an impact (checked above)
+        k, k0, end = chosen
         last_k = max(o for o, dk in zip(onsets, dirs) if dk == d)
         if end - k <= 8:
             raise IdentificationError(

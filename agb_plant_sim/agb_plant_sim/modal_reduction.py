@@ -33,6 +33,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from numpy.typing import ArrayLike
 import scipy.linalg as sla
 
 from agb_common.discretize import zoh
@@ -64,37 +65,38 @@ class ModalModel:
 
     @property
     def r(self) -> int:
-        return self.Ar.shape[1]
+        return int(self.Ar.shape[1])
 
-    def frf(self, i: int, freqs_hz, residual: bool = True) -> np.ndarray:
+    def frf(self, i: int, freqs_hz: ArrayLike, residual: bool = True) -> np.ndarray:
         """Continuous FRF ``H(i w)`` (nw, ny, nf) of the reduced model at grid speed ``i``."""
         s = 2j * np.pi * np.asarray(freqs_hz, float)
         eye = np.eye(self.r)
         H = np.array([self.Cr[i] @ np.linalg.solve(x * eye - self.Ar[i], self.Br[i]) for x in s])
         return H + (self.D[i][None] if residual else 0.0)
 
-    def discrete(self, dt: float):
+    def discrete(self, dt: float) -> tuple[np.ndarray, np.ndarray]:
         """``(Ad, Bd)`` per grid speed, exact zero-order hold over ``dt``."""
         out = [zoh(self.Ar[i], self.Br[i], dt) for i in range(len(self.speeds))]
         return np.array([a for a, _ in out]), np.array([b for _, b in out])
 
-    def dfrf(self, i: int, freqs_hz, dt: float) -> np.ndarray:
+    def dfrf(self, i: int, freqs_hz: ArrayLike, dt: float) -> np.ndarray:
         """FRF (nw, ny, nf) of the discrete reduced model at grid speed ``i`` as stepped
         (``zeta_{k+1} = Ad zeta_k + Bd f_k``, ``y_{k+1} = Cr zeta_{k+1} + D f_k``)."""
         Ad, Bd = zoh(self.Ar[i], self.Br[i], dt)
         z = np.exp(2j * np.pi * np.asarray(freqs_hz, float) * dt)
         eye = np.eye(self.r)
         H = np.array([self.Cr[i] @ np.linalg.solve(x * eye - Ad, Bd) for x in z])
-        return H + self.D[i][None] / z[:, None, None]
+        out: np.ndarray = H + self.D[i][None] / z[:, None, None]
+        return out
 
 
-def _kept_subspace(A, cutoff_w):
+def _kept_subspace(A: np.ndarray, cutoff_w: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Orthonormal real bases ``(R, L)`` (n x r) of the right and left invariant
     subspaces of the modes with ``|lambda| <= cutoff_w``, from ordered real Schur
     forms (well conditioned also for the nearly degenerate pairs of an axisymmetric
     rotor at standstill, whose eigenvectors are nearly parallel), and those
     eigenvalues with ``Im >= 0``, sorted by modulus."""
-    def inside(re, im):
+    def inside(re: float, im: float) -> bool:
         return re * re + im * im <= cutoff_w * cutoff_w
 
     T, Z, r = sla.schur(A, output="real", sort=inside)
@@ -106,32 +108,34 @@ def _kept_subspace(A, cutoff_w):
     return Z[:, :r], Zl[:, :r], lam[np.argsort(np.abs(lam))]
 
 
-def reduce_modal(As, E, C, speeds, cutoff_hz: float) -> ModalModel:
+def reduce_modal(As: ArrayLike, E: ArrayLike, C: ArrayLike, speeds: ArrayLike, cutoff_hz: float) -> ModalModel:
     """Modal reduction (module doc) of ``z' = As[i] z + E f``, ``y = C z`` at each grid
     speed ``speeds[i]``; ``E`` (n, nf) and ``C`` (ny, n) speed independent. Raises
     :class:`ModeCountError` when the cut-off keeps a different number of modes at
     different speeds (a mode crosses it: choose a cut-off in a gap of the spectrum) or
     the kept subspace turns too much between grid speeds."""
-    As = np.asarray(As, float)
-    ns, n = As.shape[0], As.shape[1]
+    A_b = np.asarray(As, float)
+    sp = np.asarray(speeds, float)
+    ns, n = A_b.shape[0], A_b.shape[1]
     cw = 2 * np.pi * cutoff_hz
     # one diagonal similarity for all speeds (LAPACK balancing of the first): the
     # position and velocity states differ in scale by the frequencies (~1e4), which
     # would make the Schur reordering inaccurate and the subspace angles meaningless
-    _, (sc, _) = sla.matrix_balance(As[0], permute=False, separate=True)
-    As = As * sc[None, None, :] / sc[None, :, None]
-    E = np.asarray(E, float) / sc[:, None]
-    C = np.asarray(C, float) * sc[None, :]
+    sc: np.ndarray                 # the balancing scale (scipy is untyped)
+    _, (sc, _) = sla.matrix_balance(A_b[0], permute=False, separate=True)
+    A_b = A_b * sc[None, None, :] / sc[None, :, None]
+    E_b = np.asarray(E, float) / sc[:, None]
+    C_b = np.asarray(C, float) * sc[None, :]
     Ar, Br, Cr, D, lams = [], [], [], [], []
-    U = None
+    U: np.ndarray | None = None
     for i in range(ns):
-        R, L, lam_k = _kept_subspace(As[i], cw)
-        if i and R.shape[1] != U.shape[1]:
+        R, L, lam_k = _kept_subspace(A_b[i], cw)
+        if i and U is not None and R.shape[1] != U.shape[1]:     # U is set from i = 1 on
             raise ModeCountError(
-                f"cut-off {cutoff_hz:g} Hz keeps {U.shape[1]} states at {speeds[0]:g} but {R.shape[1]} "
-                f"at {speeds[i]:g}: a mode crosses it; choose a cut-off in a gap of the spectrum")
+                f"cut-off {cutoff_hz:g} Hz keeps {U.shape[1]} states at {sp[0]:g} but {R.shape[1]} "
+                f"at {sp[i]:g}: a mode crosses it; choose a cut-off in a gap of the spectrum")
         if R.shape[1] == 0:
-            raise ModeCountError(f"cut-off {cutoff_hz:g} Hz keeps no mode at {speeds[i]:g}")
+            raise ModeCountError(f"cut-off {cutoff_hz:g} Hz keeps no mode at {sp[i]:g}")
         # oblique projector onto span R along the truncated modes: P = R (L^T R)^-1 L^T
         LR = L.T @ R
         if U is None:
@@ -139,20 +143,20 @@ def reduce_modal(As, E, C, speeds, cutoff_hz: float) -> ModalModel:
         else:
             cos = np.linalg.svd(R.T @ np.linalg.qr(U)[0], compute_uv=False).min()
             if cos < COS_MIN:
-                raise ModeCountError(f"the kept modes at {speeds[i]:g} are not those at {speeds[i - 1]:g} "
+                raise ModeCountError(f"the kept modes at {sp[i]:g} are not those at {sp[i - 1]:g} "
                                      f"(largest principal angle {np.degrees(np.arccos(cos)):.0f} deg): refine the grid")
             U = R @ np.linalg.solve(LR, L.T @ U)       # P_i U_{i-1}
         # restriction to span U: A U = U A_r, E -> B_r along the truncated modes
         LU = L.T @ U
-        a_r = np.linalg.solve(LU, L.T @ As[i] @ U)
-        b_r = np.linalg.solve(LU, L.T @ E)
-        c_r = C @ U
-        static_full = -C @ np.linalg.solve(As[i], E)
+        a_r = np.linalg.solve(LU, L.T @ A_b[i] @ U)
+        b_r = np.linalg.solve(LU, L.T @ E_b)
+        c_r = C_b @ U
+        static_full = -C_b @ np.linalg.solve(A_b[i], E_b)
         static_kept = -c_r @ np.linalg.solve(a_r, b_r)
         Ar.append(a_r)
         Br.append(b_r)
         Cr.append(c_r)
         D.append(static_full - static_kept)
         lams.append(lam_k)
-    return ModalModel(np.asarray(speeds, float), np.array(Ar), np.array(Br), np.array(Cr),
+    return ModalModel(sp, np.array(Ar), np.array(Br), np.array(Cr),
                       np.array(D), np.array(lams), float(cutoff_hz), n)

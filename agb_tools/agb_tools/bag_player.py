@@ -101,7 +101,7 @@ def schedule(reader: BagReader, topics: list[str] | None = None, rate: float = 1
                 yield Event(due, clock_out, CLOCK_TYPE, None, t, n_pass)
             yield Event(due, out[topic], reader.topics[topic], raw, t, n_pass)
             t_prev = t
-        if t_prev is None:
+        if t_prev is None or t0 is None:       # t0 is set with the first t_prev
             raise BagError(f"{reader.path}: no message after the start offset of {start_offset} s")
         if not loop:
             return

@@ -3,6 +3,7 @@ thesis' ranges (shaded), in the layout of the thesis figures."""
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -13,11 +14,12 @@ __all__ = ["validation_figures"]
 _C = {"nominal": "tab:gray", "previous": "tab:orange", "housing": "tab:purple", "fitted": "tab:blue"}
 
 
-def _c(name):
+def _c(name: str) -> str | None:
     return _C.get(name, None)
 
 
-def validation_figures(docs: dict[str, dict], cols: dict[str, list[dict]], out: Path) -> list[str]:
+def validation_figures(docs: dict[str, dict[str, Any]], cols: dict[str, list[dict[str, Any]]],
+                       out: Path) -> list[str]:
     plt = _pyplot()
     figs = []
     # 1. thesis Fig. 4.2 / J2 Figs. 9-10: four injectors, 7 bar, 0 and 5 V
@@ -84,8 +86,8 @@ def validation_figures(docs: dict[str, dict], cols: dict[str, list[dict]], out: 
     ids = [r["id"] for r in next(iter(cols.values()))]
     x = np.arange(len(ids))
     w = 0.8 / len(cols)
-    for k, (n, rs) in enumerate(cols.items()):
-        a.bar(x + k * w, [min(r["residual"], 10.0) for r in rs], w, color=_c(n), label=n)
+    for m, (n, rs) in enumerate(cols.items()):
+        a.bar(x + m * w, [min(r["residual"], 10.0) for r in rs], w, color=_c(n), label=n)
     a.set_xticks(x + 0.4 - w / 2, ids, rotation=90, fontsize=6)
     a.set_ylabel("residual (band half-widths, 0 = pass, clipped at 10)")
     a.legend()
