@@ -6,7 +6,10 @@ QoS, per kind of data
 valve_state, speed, bearing_state, impact_force). RELIABLE. Readers KEEP_ALL:
 a reader never drops a sample it has been sent, so a burst from anyone (even
 10,000 messages from a foreign publisher) cannot push a loop sample out of
-its queue; every message reaches the callback and is used or counted.
+its queue; every message reaches the callback and is used or counted. (Fast
+DDS caps every reader at 5,000 samples unless told otherwise, which lost half
+of a 10,000 burst for good within a process: config/fastdds_profiles.xml
+raises the cap to STREAM_DEPTH, dds_profile.py.)
 Writers KEEP_LAST with ``STREAM_DEPTH`` = 10,000 samples (2 s of 5 kHz
 steps): a subscriber that lags (a recorder in another process, a busy
 identifier) gets every sample as long as it is less than 2 s behind, while a
@@ -32,7 +35,11 @@ writer depth 1,000, readers KEEP_ALL.
 """
 from __future__ import annotations
 
-from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from agb_common import dds_profile
+
+dds_profile.ensure()       # before rclpy creates a participant: 10,000-sample resource limits
+
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy  # noqa: E402
 
 __all__ = ["STREAM_DEPTH", "STREAM_PUB", "STREAM_SUB", "COMMAND_PUB", "COMMAND_SUB",
            "STATE_PUB", "STATE_SUB", "EVENT_PUB", "EVENT_SUB"]

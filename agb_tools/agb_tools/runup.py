@@ -71,6 +71,8 @@ class RunupConfig:
     network: bool = False             # False: ROS discovery limited to this host (README threat model)
     authenticate: bool = True         # a per-run secret key signs and checks every loop message
     command_timeout: float = 2.0      # [s] wall time the plant waits for a step's input before degrading
+    live_port: int | None = None      # serve the run live to Foxglove on this port (live_view.py); 0: any free port
+    live_wait: float = 0.0            # [s] with live_port: wait up to this long for a client to subscribe
 
 
 @dataclass
@@ -88,6 +90,7 @@ class RunupResult:
     foreign_messages: int = 0         # dropped by the loop's nodes as not from the run
     authenticated: bool = False       # the loop's messages were signed with a per-run key
     rejected_by: dict = field(default_factory=dict)   # foreign messages by cause (pairing/signature/replay)
+    live: dict | None = None          # live view: url and messages sent per channel
 
 
 class _StopOnSignal:
@@ -148,6 +151,7 @@ def run_runup(cfg: RunupConfig, progress=None) -> RunupResult:
     rclpy.init(context=ctx, args=[])
     nodes = []
     keydir = None
+    server = live = None
     try:
         ns = cfg.namespace
         auth = []
@@ -187,6 +191,15 @@ def run_runup(cfg: RunupConfig, progress=None) -> RunupResult:
             parameter_overrides=auth + [P("overwrite", value=cfg.overwrite)])
         nodes.append(recorder)
         keydir = _remove_key(keydir)        # every node holds the key: none left on disk
+        if cfg.live_port is not None:
+            from agb_tools.live_view import LAYOUT, LiveServer, LiveView
+            server = LiveServer(port=cfg.live_port)
+            live = LiveView(recorder, server, ns, topics, stamp_fn=recorder.stamp_fn, dt=plant.dt)
+            print(f"live view: {server.url} (Foxglove: open connection -> Foxglove WebSocket; "
+                  f"layout {LAYOUT})", file=sys.stderr, flush=True)
+            if cfg.live_wait > 0 and not server.subscribed.wait(cfg.live_wait):
+                print(f"live view: no client within {cfg.live_wait:g} s; running anyway", file=sys.stderr,
+                      flush=True)
 
         ex = make_executor(ctx)
         for n in nodes:
@@ -217,11 +230,14 @@ def run_runup(cfg: RunupConfig, progress=None) -> RunupResult:
                            foreign_messages=sum(getattr(n, "foreign", 0) for n in nodes),
                            authenticated=plant.link.authenticated,
                            rejected_by={k: sum(n.link.rejected_by.get(k, 0) for n in nodes if hasattr(n, "link"))
-                                        for k in ("pairing", "signature", "replay")})
+                                        for k in ("pairing", "signature", "replay")},
+                           live=None if live is None else {"url": server.url, "sent": dict(live.sent)})
     finally:
         _remove_key(keydir)
         for n in reversed(nodes):       # recorder first: the bag is closed on every path
             n.destroy_node()
+        if server is not None:
+            server.stop()
         rclpy.try_shutdown(context=ctx)
 
 
