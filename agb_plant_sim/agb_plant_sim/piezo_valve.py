@@ -79,9 +79,15 @@ linear stack; Cd falls linearly to 0 at u_eff = 10 V.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
+from numpy.typing import ArrayLike
+
+if TYPE_CHECKING:
+    from agb_common.params import Params
 
 __all__ = [
     "INJECTORS", "ValveParams", "PIHysteresis", "DiscretePD", "PiezoStacks",
@@ -120,7 +126,7 @@ class ValveParams:
     settle_steps: int = 250          # steps run at the bias on reset
 
     @classmethod
-    def from_params(cls, p) -> ValveParams:
+    def from_params(cls, p: Params) -> ValveParams:
         """Build from an :class:`agb_plant_sim.params.Params` of ``valve.yaml``."""
         travel = p.float("piezo.travel", positive=True)
         u_max = p.float("piezo.u_max", positive=True)
@@ -203,12 +209,13 @@ class PIHysteresis:
         if v0:
             self.step(np.full(self.n, float(v0)))
 
-    def step(self, v) -> np.ndarray:
-        v = np.clip(np.asarray(v, dtype=float).reshape(self.n), 0.0, self.prm.u_max)
-        vv = v[:, None]
+    def step(self, v: ArrayLike) -> np.ndarray:
+        vc = np.clip(np.asarray(v, dtype=float).reshape(self.n), 0.0, self.prm.u_max)
+        vv = vc[:, None]
         self.z = np.maximum(vv - self.r, np.minimum(vv + self.r, self.z))
-        ext = self.a0 * v + self.c * ((self.z - self.r) @ self.w_hat)
-        return np.clip(ext, 0.0, self.prm.travel)
+        ext = self.a0 * vc + self.c * ((self.z - self.r) @ self.w_hat)
+        out: np.ndarray = np.clip(ext, 0.0, self.prm.travel)
+        return out
 
 
 # --------------------------------------------------------------------------
@@ -228,15 +235,16 @@ class DiscretePD:
         self.n, self.feedforward = n, feedforward
         self.x = np.zeros(n)
 
-    def reset(self, e0=0.0) -> None:
+    def reset(self, e0: float = 0.0) -> None:
         # steady filter state for a constant error e0 (derivative output 0)
         self.x = np.full(self.n, self.kd * float(e0))
 
-    def step(self, ref, meas) -> np.ndarray:
+    def step(self, ref: np.ndarray, meas: np.ndarray) -> np.ndarray:
         e = ref - meas
         ud = self.N * (self.kd * e - self.x)
         self.x = self.x + self.ts * ud
-        return (ref if self.feedforward else 0.0) + self.kp * e + ud
+        out: np.ndarray = (ref if self.feedforward else 0.0) + self.kp * e + ud
+        return out
 
     def closed_loop_matrix(self, g: float) -> np.ndarray:
         """Map [y, x]_k -> [y, x]_{k+1} for a static stack of slope ``g``
@@ -299,7 +307,7 @@ class PiezoStacks:
         """Strain-gauge reading [V] (10 V ↔ travel)."""
         return self.sensor_gain * self.extension
 
-    def step(self, ref) -> np.ndarray:
+    def step(self, ref: ArrayLike) -> np.ndarray:
         ref = np.asarray(ref, dtype=float)
         if self.prm.pd_enabled:
             v = self.pd.step(ref, self.measure())
@@ -347,6 +355,8 @@ class _ValveBank:
     """
 
     steps_per_command = 1
+    _apply: Callable[[np.ndarray], None]          # defined by each valve model
+    state: Callable[..., ValveStateData]
 
     def __init__(self, prm: ValveParams | None):
         self.prm = prm or ValveParams()
@@ -361,7 +371,7 @@ class _ValveBank:
         sat = (raw < 0.0) | (raw > self.prm.u_max)
         return np.clip(raw, 0.0, self.prm.u_max), sat
 
-    def _accept(self, ux, uy) -> tuple[float, float, bool]:
+    def _accept(self, ux: float, uy: float) -> tuple[float, float, bool]:
         try:
             ux_f, uy_f = float(ux), float(uy)
         except (TypeError, ValueError):
@@ -374,7 +384,7 @@ class _ValveBank:
             self._held = (ux_f, uy_f)
         return ux_f, uy_f, rejected
 
-    def step(self, ux, uy) -> ValveStateData:
+    def step(self, ux: float, uy: float) -> ValveStateData:
         ux_f, uy_f, rejected = self._accept(ux, uy)
         cmd, sat = self.commands(ux_f, uy_f)
         self._apply(cmd)
@@ -396,7 +406,7 @@ class FourValves(_ValveBank):
         self.stacks = PiezoStacks(self.prm, 4)
 
     @classmethod
-    def from_params(cls, p, steps_per_command: int | None = None) -> FourValves:
+    def from_params(cls, p: Params, steps_per_command: int | None = None) -> FourValves:
         spc = p.int("node.steps_per_command", lo=1, hi=1000) if steps_per_command is None \
             else steps_per_command
         return cls(ValveParams.from_params(p), spc)
@@ -409,10 +419,12 @@ class FourValves(_ValveBank):
         for _ in range(self.steps_per_command):
             self.stacks.step(cmd)
 
-    def state(self, cmd=None, sat=None, rejected=False, ux=None, uy=None) -> ValveStateData:
+    def state(self, cmd: np.ndarray | None = None, sat: np.ndarray | None = None, rejected: bool = False,
+              ux: float | None = None, uy: float | None = None) -> ValveStateData:
         if cmd is None:
             ux, uy = self._held
             cmd, sat = self.commands(ux, uy)
+        assert sat is not None and ux is not None and uy is not None   # given with cmd
         ext = self.stacks.extension
         if not np.all(np.isfinite(ext)) or not np.all(np.isfinite(self.stacks.voltage)):
             # cannot happen with finite parameters; never publish non-finite numbers
@@ -448,10 +460,12 @@ class IdealValves(_ValveBank):
     def _apply(self, cmd: np.ndarray) -> None:
         self._cmd = cmd
 
-    def state(self, cmd=None, sat=None, rejected=False, ux=None, uy=None) -> ValveStateData:
+    def state(self, cmd: np.ndarray | None = None, sat: np.ndarray | None = None, rejected: bool = False,
+              ux: float | None = None, uy: float | None = None) -> ValveStateData:
         if cmd is None:
             ux, uy = self._held
             cmd, sat = self.commands(ux, uy)
+        assert sat is not None and ux is not None and uy is not None   # given with cmd
         pos = self.prm.travel * cmd / self.prm.u_max
         return ValveStateData(
             position=pos, gap=np.clip(self.prm.gap0 - pos, 0.0, self.prm.gap0),
@@ -460,7 +474,7 @@ class IdealValves(_ValveBank):
             rejected=rejected, ux=float(ux), uy=float(uy))
 
 
-def build_valves(p, steps_per_command: int | None = None) -> FourValves | IdealValves:
+def build_valves(p: Params, steps_per_command: int | None = None) -> FourValves | IdealValves:
     """The valve model named by ``kind`` in ``valve.yaml`` (:class:`agb_plant_sim.params.Params`):
     ``piezo`` (:class:`FourValves`) or ``ideal`` (:class:`IdealValves`)."""
     if p.str("kind", choices=("piezo", "ideal")) == "ideal":
@@ -480,7 +494,7 @@ def staircase_levels(u_max: float = 10.0, step_v: float = 1.0) -> np.ndarray:
 
 
 def staircase_response(prm: ValveParams, closed_loop: bool, step_v: float = 1.0,
-                       dwell: float = 0.05) -> dict:
+                       dwell: float = 0.05) -> dict[str, np.ndarray]:
     """Drive one stack with the staircase, each level held ``dwell`` seconds.
 
     Returns time series (t, ref, voltage, position) and the settled position

@@ -33,11 +33,17 @@ valve model, so both give the same trajectory.
 from __future__ import annotations
 
 import math
+from collections.abc import Iterable, Mapping, Sequence
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from agb_common.discretize import zoh
 from agb_common.params import ParamError, Params, load
+
+if TYPE_CHECKING:
+    from agb_plant_sim.plant_model import PlantModel
 
 __all__ = ["DiscretePlant", "TwoDofPlant", "PlantSimulation", "equivalent_2dof", "build_plant",
            "valve_params", "valve_overrides"]
@@ -46,7 +52,7 @@ __all__ = ["DiscretePlant", "TwoDofPlant", "PlantSimulation", "equivalent_2dof",
 class DiscretePlant:
     """Exact ZOH discretisation of a continuous LTI model, stepped in place."""
 
-    def __init__(self, A, B, E, C, dt: float):
+    def __init__(self, A: ArrayLike, B: ArrayLike, E: ArrayLike, C: ArrayLike, dt: float) -> None:
         A, B, E, C = (np.atleast_2d(np.asarray(m, float)) for m in (A, B, E, C))
         nu = B.shape[1]
         self.Ad, BEd = zoh(A, np.hstack([B, E]), dt)
@@ -55,14 +61,15 @@ class DiscretePlant:
         self.z = np.zeros(A.shape[0])
 
     def output(self) -> np.ndarray:
-        return self.C @ self.z
+        y: np.ndarray = self.C @ self.z
+        return y
 
-    def step(self, u, f) -> np.ndarray:
+    def step(self, u: ArrayLike, f: ArrayLike) -> np.ndarray:
         self.z = self.Ad @ self.z + self.Bd @ u + self.Ed @ f
         return self.output()
 
 
-def equivalent_2dof(p: Params):
+def equivalent_2dof(p: Params) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """(A, B, E, C) of the equivalent 2-DOF disc model: states [x, y, ẋ, ẏ]."""
     s = p.section("equivalent_2dof")
     m = s.float("mass", positive=True)
@@ -93,20 +100,21 @@ class TwoDofPlant:
     per differential volt, so it sees the pairs' half differences
     ux = (u_bottom - u_top)/2, uy = (u_left - u_right)/2 of ``u_eff``."""
 
-    def __init__(self, p: Params, dt: float):
+    def __init__(self, p: Params, dt: float) -> None:
         self.lti = DiscretePlant(*equivalent_2dof(p), dt=dt)
 
-    def step(self, u_eff, f_disc, omega: float) -> None:
-        u = np.array([0.5 * (u_eff[0] - u_eff[1]), 0.5 * (u_eff[2] - u_eff[3])])
+    def step(self, u_eff: ArrayLike, f_disc: ArrayLike, omega: float) -> None:
+        ue = np.asarray(u_eff, float)
+        u = np.array([0.5 * (ue[0] - ue[1]), 0.5 * (ue[2] - ue[3])])
         self.lti.step(u, f_disc)
 
     def disc(self) -> np.ndarray:
         return self.lti.output()
 
-    def journal(self):
+    def journal(self) -> None:
         return None
 
-    def film_force(self):
+    def film_force(self) -> None:
         return None
 
 
@@ -130,7 +138,7 @@ def valve_params(p: Params) -> Params:
     return load("valve", valve_overrides(p))
 
 
-def build_plant(p: Params, progress=False):
+def build_plant(p: Params, progress: bool = False) -> PlantModel:
     """The plant model named by ``model``: ``step(u_eff, f_disc, omega)``,
     ``disc()``, ``journal()`` and ``film_force()`` (None when not modelled)."""
     model = p.str("model", choices=("equivalent_2dof", "fe_linear", "fe_reduced", "fe_nonlinear"))
@@ -159,7 +167,8 @@ class PlantSimulation:
     dict holds the outputs.
     """
 
-    def __init__(self, params: Params | None = None, overrides=None, progress=False):
+    def __init__(self, params: Params | None = None,
+                 overrides: Iterable[str] | Mapping[str, Any] | None = None, progress: bool = False) -> None:
         self.params = params if params is not None else load("plant", overrides)
         p = self.params
         self.model_name = p.str("model")
@@ -173,7 +182,7 @@ class PlantSimulation:
         self.limit = p.float("limits.displacement", positive=True)
         # touchdown of the journal (models with a bearing): its distance from the
         # bearing centre reaches limits.journal_fraction of the clearance
-        self.clearance = getattr(self.plant, "clearance", None)
+        self.clearance: float | None = getattr(self.plant, "clearance", None)
         self.journal_fraction = p.float("limits.journal_fraction", positive=True)
         self.max_omega = p.float("speed.max_omega", positive=True)
         self.max_acc = p.float("speed.max_acceleration", positive=True)
@@ -200,12 +209,12 @@ class PlantSimulation:
         a = self.angle + self.unb_phase
         return self.me * self.omega**2 * np.array([math.cos(a), math.sin(a)])
 
-    def step(self, u, f_ext=(0.0, 0.0)) -> dict:
+    def step(self, u: Sequence[float] | np.ndarray, f_ext: ArrayLike = (0.0, 0.0)) -> dict[str, Any]:
         """One sample with the differential command u = (ux, uy) [V] through
         the in-process valves."""
         return self.step_effective(self.valves.step(u[0], u[1]).u_eff, f_ext)
 
-    def step_effective(self, u_eff, f_ext=(0.0, 0.0)) -> dict:
+    def step_effective(self, u_eff: ArrayLike, f_ext: ArrayLike = (0.0, 0.0)) -> dict[str, Any]:
         """One sample with the injectors' effective voltages ``u_eff`` [V]
         (bottom, top, left, right) held over it."""
         u_eff = self.u_eff = np.asarray(u_eff, float)
@@ -220,24 +229,28 @@ class PlantSimulation:
             y = y + self.rng.normal(0.0, self.noise, 2)
         self.y = y
         j = self.plant.journal()
-        if math.hypot(y[0], y[1]) > self.limit or (
-                j is not None and math.hypot(j[0], j[1]) >= self.journal_fraction * self.clearance):
+        if math.hypot(y[0], y[1]) > self.limit:
             self.touchdown = True
+        elif j is not None:
+            assert self.clearance is not None             # a model with a journal has a clearance
+            if math.hypot(j[0], j[1]) >= self.journal_fraction * self.clearance:
+                self.touchdown = True
         return self.measurement()
 
-    def measurement(self) -> dict:
+    def measurement(self) -> dict[str, Any]:
         y = self.y
         return {"step": self.k, "x": float(y[0]), "y": float(y[1]),
                 "omega": self.omega, "angle": self.angle, "touchdown": self.touchdown}
 
-    def bearing(self) -> dict | None:
+    def bearing(self) -> dict[str, Any] | None:
         """Journal position, dynamic film force and the contact state (zero where
         the model has no touchdown model), when the model has a bearing."""
         j = self.plant.journal()
         if j is None:
             return None
         f = self.plant.film_force()
-        out = {"ex": float(j[0]), "ey": float(j[1]), "fx": float(f[0]), "fy": float(f[1]),
+        assert f is not None and self.clearance is not None   # both come with a journal
+        out: dict[str, Any] = {"ex": float(j[0]), "ey": float(j[1]), "fx": float(f[0]), "fy": float(f[1]),
                "eccentricity_ratio": float(math.hypot(j[0], j[1]) / self.clearance),
                "touchdown": self.touchdown, "contact": False, "contact_force": 0.0, "friction_force": 0.0,
                "contact_force_peak": 0.0, "contact_events": 0}

@@ -19,10 +19,13 @@ import json
 import os
 import sys
 import time
+from collections.abc import Callable, Iterable
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any, TextIO
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from agb_common.params import Params
 
@@ -55,21 +58,21 @@ class CoefficientTable:
     speeds_rpm: np.ndarray
     pressures: np.ndarray
     biases: np.ndarray
-    layouts: tuple
+    layouts: tuple[str, ...]
     load: np.ndarray
     whirl_ratio: float
-    data: dict
+    data: dict[str, np.ndarray]
     key: str
     path: Path | None = None
     from_cache: bool = False
 
-    def __getattr__(self, name):
-        d = self.__dict__.get("data")
+    def __getattr__(self, name: str) -> np.ndarray:
+        d: dict[str, np.ndarray] | None = self.__dict__.get("data")
         if d is not None and name in d:
             return d[name]
         raise AttributeError(name)
 
-    def at(self, rpm: float, ip: int = 0, ib: int = 0, il: int = 0):
+    def at(self, rpm: float, ip: int = 0, ib: int = 0, il: int = 0) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(K, D, B) linearly interpolated in speed for the given axis indices."""
         s = self.speeds_rpm
         out = []
@@ -77,9 +80,9 @@ class CoefficientTable:
             a = self.data[f][ip, ib, il]
             flat = a.reshape(len(s), -1)
             out.append(np.array([np.interp(rpm, s, flat[:, j]) for j in range(flat.shape[1])]).reshape(2, 2))
-        return tuple(out)
+        return out[0], out[1], out[2]
 
-    def to_dict(self) -> dict:
+    def to_dict(self) -> dict[str, Any]:
         d = dict(key=self.key, path=str(self.path) if self.path else None, from_cache=self.from_cache,
                  speeds_rpm=self.speeds_rpm, supply_pressures=self.pressures, bias_voltages=self.biases,
                  layouts=list(self.layouts), load=self.load, whirl_ratio=self.whirl_ratio)
@@ -87,11 +90,14 @@ class CoefficientTable:
         return d
 
 
-def _progress_printer(stream=None):
+_Progress = Callable[[int, int, str], None]
+
+
+def _progress_printer(stream: TextIO | None = None) -> _Progress:
     stream = stream or sys.stderr
     t0 = time.perf_counter()
 
-    def show(i, n, label):
+    def show(i: int, n: int, label: str) -> None:
         el = time.perf_counter() - t0
         eta = el / i * (n - i) if i else 0.0
         bar = "#" * int(30 * i / n)
@@ -102,15 +108,17 @@ def _progress_printer(stream=None):
     return show
 
 
-def _key(params: Params, axes: dict) -> str:
+def _key(params: Params, axes: dict[str, Any]) -> str:
     blob = json.dumps({"params": params.digest(), "axes": axes, "version": TABLE_VERSION},
                       sort_keys=True, default=repr).encode()
     return hashlib.sha256(blob).hexdigest()[:20]
 
 
-def coefficient_table(params: Params, speeds_rpm=None, supply_pressures=None, bias_voltages=None,
-                      layouts=None, load=None, whirl_ratio=None, progress=True, refresh=False,
-                      use_cache=True) -> CoefficientTable:
+def coefficient_table(params: Params, speeds_rpm: ArrayLike | None = None, supply_pressures: ArrayLike | None = None,
+                      bias_voltages: ArrayLike | None = None, layouts: Iterable[str] | None = None,
+                      load: ArrayLike | None = None, whirl_ratio: float | None = None,
+                      progress: bool | _Progress = True, refresh: bool = False,
+                      use_cache: bool = True) -> CoefficientTable:
     """Compute (or load from cache) the coefficient table. ``progress``: True
     (bar on stderr), False, or a callable ``(i, n, label)``."""
     speeds = np.asarray(speeds_rpm if speeds_rpm is not None else params.floats("table.speeds_rpm"), float)
@@ -128,7 +136,7 @@ def coefficient_table(params: Params, speeds_rpm=None, supply_pressures=None, bi
                 load=Wl.tolist(), whirl_ratio=wr)
     key = _key(params, axes)
     path = cache_dir(params) / f"bearing_table_{key}.npz"
-    meta = dict(speeds_rpm=speeds, pressures=ps, biases=bv, layouts=lays, load=Wl, whirl_ratio=wr, key=key)
+    meta: dict[str, Any] = dict(speeds_rpm=speeds, pressures=ps, biases=bv, layouts=lays, load=Wl, whirl_ratio=wr, key=key)
     if use_cache and not refresh and path.is_file():
         with np.load(path) as z:
             data = {f: z[f] for f in FIELDS}
