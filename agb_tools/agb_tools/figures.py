@@ -12,7 +12,8 @@ def _pyplot():
     import matplotlib.pyplot as plt
     return plt
 
-__all__ = ["runup_envelope_figure", "waterfall_figure", "save_figure", "sync_1x_figure", "orbits_figure"]
+__all__ = ["runup_envelope_figure", "waterfall_figure", "save_figure", "sync_1x_figure", "orbits_figure",
+           "touchdown_figure"]
 
 
 def save_figure(fig, path, dpi: int = 120) -> str:
@@ -111,4 +112,36 @@ def orbits_figure(orbits: list, path: str | Path, limit: float | None = None, ti
     for ax in list(axes.flat)[len(orbits):]:
         ax.axis("off")
     fig.suptitle(title or "Disc orbits", fontsize=10)
+    return save_figure(fig, path)
+
+
+def touchdown_figure(runs: dict, clearance: float, path: str | Path, title: str = "") -> str:
+    """Journal orbits in the bearing with the sleeve (contact circle, radius
+    ``clearance`` [m]) and the contact force against speed, one line per
+    controller mode. ``runs[mode]`` = dict of arrays ``ex``, ``ey`` [m],
+    ``rpm``, ``contact_force`` [N] (bearing_state of a run-up)."""
+    import numpy as np
+    plt = _pyplot()
+    fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(12, 5.5), gridspec_kw=dict(width_ratios=[1, 1.3]))
+    t = np.linspace(0, 2 * np.pi, 361)
+    c = clearance * 1e6
+    ax1.plot(c * np.sin(t), c * np.cos(t), color="k", lw=1.5, label=f"sleeve (|e| = {c:.0f} um)")
+    for mode, r in runs.items():
+        st = _STYLE.get(mode, {})
+        # X down: draw Y to the right, X downward (the rig's view from the disc end)
+        ax1.plot(r["ey"] * 1e6, r["ex"] * 1e6, lw=0.5, label=mode, **{k: v for k, v in st.items() if k != "ls"})
+        ax2.plot(r["rpm"], r["contact_force"], label=f"{mode}: {int(r.get('events', 0))} contact events, "
+                 f"peak {float(np.max(r['contact_force'], initial=0.0)):.0f} N", **st)
+    ax1.set_aspect("equal")
+    ax1.invert_yaxis()
+    ax1.set_xlabel("eY (horizontal) [um]")
+    ax1.set_ylabel("eX (vertical, down) [um]")
+    ax1.set_title("journal in the bearing")
+    ax1.legend(fontsize=8, loc="upper right")
+    ax2.set_xlabel("speed [rpm]")
+    ax2.set_ylabel("normal contact force (peak per bearing_state) [N]")
+    ax2.set_title("touchdown")
+    ax2.legend(fontsize=8)
+    if title:
+        fig.suptitle(title)
     return save_figure(fig, path)

@@ -61,6 +61,7 @@ class RunupConfig:
     namespace: str = "/agb"
     overwrite: bool = True
     network: bool = False             # False: ROS discovery limited to this host (README threat model)
+    on_contact: str = "continue"      # sleeve contact (fe_nonlinear): continue | abort (run-up node: speed to 0)
 
 
 @dataclass
@@ -76,6 +77,9 @@ class RunupResult:
     missed_commands: int
     valves: str = "node"              # where the valve model ran: node | internal
     foreign_messages: int = 0         # dropped by the loop's nodes as not from the run
+    contact_events: int = 0           # sleeve contacts begun (fe_nonlinear's touchdown model; 0 for the others)
+    contact_peak: float = 0.0         # [N] largest normal contact force
+    aborted: tuple | None = None      # (t [s], rpm) where the run-up node aborted on contact
 
 
 class _StopOnSignal:
@@ -157,7 +161,8 @@ def run_runup(cfg: RunupConfig, progress=None) -> RunupResult:
             P("rate_rpm_s", value=float(cfg.rate_rpm_s)),
             P("dwell", value=float(cfg.dwell)),
             P("hold", value=float(cfg.hold)),
-            P("limit", value=limit)])
+            P("limit", value=limit),
+            P("on_contact", value=cfg.on_contact)])
         nodes.append(runup)
         topics = {t: ty for t, ty in RECORDED.items() if valves == "node" or t != "valve_state"}
         recorder = RecorderNode(
@@ -192,7 +197,9 @@ def run_runup(cfg: RunupConfig, progress=None) -> RunupResult:
                            touchdown_samples=runup.touchdowns, max_radius=runup.max_radius,
                            rejected_commands=plant.rejected_commands,
                            missed_commands=plant.missed_commands, valves=valves,
-                           foreign_messages=sum(getattr(n, "foreign", 0) for n in nodes))
+                           foreign_messages=sum(getattr(n, "foreign", 0) for n in nodes),
+                           contact_events=runup.contact_events, contact_peak=runup.contact_peak,
+                           aborted=runup.aborted)
     finally:
         for n in reversed(nodes):       # recorder first: the bag is closed on every path
             n.destroy_node()

@@ -7,13 +7,19 @@ follows the simulated time carried by the plant's ``speed``
 (agb_msgs/RotorSpeed): first the start speed (reached at the drive's
 maximum rate), a dwell, then one ramp to the end speed at the requested
 rate, and a hold. It sets ``done`` once the hold has elapsed, and counts
-touchdowns seen in ``displacement``. A new plant session (the plant
+touchdowns seen in ``displacement``. It follows ``bearing_state``
+(agb_msgs/BearingState) for the sleeve contact of plants with a touchdown
+model (fe_nonlinear): contact events and the peak contact force of the run,
+and with ``on_contact: abort`` it reacts to the first contact as a rig
+operator would, commanding the speed down to 0 at the drive's rate and
+ending the run (``aborted``). A new plant session (the plant
 restarted) starts the profile again. Messages from outside the run are
 dropped and counted.
 
 ROS parameters (typed, ranges checked at start-up: a bad value is one line
 and exit status 2): ``start_rpm``, ``end_rpm``, ``rate_rpm_s``, ``dwell``,
-``hold`` [s], ``limit`` [m] (displacement limit for the touchdown count).
+``hold`` [s], ``limit`` [m] (displacement limit for the touchdown count),
+``on_contact`` (continue | abort).
 """
 from __future__ import annotations
 
@@ -21,7 +27,7 @@ import math
 
 from rclpy.node import Node
 
-from agb_msgs.msg import DiscDisplacement, RotorSpeed, SpeedCommand
+from agb_msgs.msg import BearingState, DiscDisplacement, RotorSpeed, SpeedCommand
 from agb_plant_sim.loop_link import LoopLink
 from agb_plant_sim.params import ParamError
 from agb_plant_sim.ros_common import COMMAND_PUB, STREAM_SUB, Spec, declare_params, run_node
@@ -36,6 +42,8 @@ PARAMS = [
     Spec("dwell", 0.1, "time at the start speed before the ramp [s]", lo=0.0, hi=1e4),
     Spec("hold", 0.05, "time at the end speed [s]", lo=0.0, hi=1e4),
     Spec("limit", 3.0e-5, "displacement limit for the touchdown count [m]", lo=0.0, lo_open=True, hi=1.0),
+    Spec("on_contact", "continue", "sleeve contact reported in bearing_state: continue the run-up, or abort "
+         "(speed to 0, run ended)", choices=("continue", "abort")),
 ]
 
 
@@ -56,6 +64,7 @@ class RunupNode(Node):
         v = declare_params(self, PARAMS)
         self.start_rpm, self.end_rpm, self.rate = v["start_rpm"], v["end_rpm"], v["rate_rpm_s"]
         self.dwell, self.hold, self.limit = v["dwell"], v["hold"], v["limit"]
+        self.on_contact = v["on_contact"]
         if self.end_rpm < self.start_rpm:
             raise ParamError(f"node {self.get_fully_qualified_name()}", "parameter end_rpm",
                              f"must be >= start_rpm ({self.start_rpm:g}), got {self.end_rpm:g}")
@@ -66,16 +75,22 @@ class RunupNode(Node):
         self.pub = self.create_publisher(SpeedCommand, "speed_command", COMMAND_PUB)
         self.create_subscription(RotorSpeed, "speed", self._on_speed, STREAM_SUB)
         self.create_subscription(DiscDisplacement, "displacement", self._on_disp, STREAM_SUB)
+        self.create_subscription(BearingState, "bearing_state", self._on_bearing, STREAM_SUB)
         self.link = LoopLink(self, "runup", upstream_role="plant", outputs=[(self.pub, ("plant",))])
         self.link.on_session = self._on_session
         self.create_timer(0.05, self._handshake)
 
     def _reset_profile(self) -> None:
         self.phase = "spinup"
+        self._rpm = 0.0
         self.t_phase = 0.0
         self.done = False
         self.touchdowns = 0
         self.max_radius = 0.0
+        self.contact_events = 0             # contacts begun (plant's count, bearing_state)
+        self.contact_peak = 0.0             # [N] largest normal contact force seen
+        self.contact_samples = 0            # bearing_state messages in contact
+        self.aborted = None                 # (t [s], rpm) of the abort on contact
 
     def _on_session(self, old: int, new: int) -> None:
         if old:
@@ -106,11 +121,29 @@ class RunupNode(Node):
         if r > self.limit:
             self.touchdowns += 1
 
+    def _on_bearing(self, msg: BearingState) -> None:
+        if not self.link.accepts(msg.tag):
+            return
+        self.contact_events = max(self.contact_events, int(msg.contact_events))
+        self.contact_peak = max(self.contact_peak, float(msg.contact_force_peak), float(msg.contact_force))
+        touching = bool(msg.contact) or msg.contact_events > 0
+        self.contact_samples += bool(msg.contact)
+        if touching and self.on_contact == "abort" and self.aborted is None:
+            t = msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
+            rpm = self._rpm
+            self.aborted = (t, rpm)
+            self.phase = "aborted"
+            self._command(0.0, 0.0)                 # 0 rpm at the drive's maximum rate
+            self.get_logger().warning(f"sleeve contact at t = {t:.4f} s, {rpm:.0f} rpm: run-up aborted, "
+                                      f"speed commanded to 0")
+            self.done = True
+            self.link.announce("done")
+
     def _on_speed(self, msg: RotorSpeed) -> None:
         if not self.link.accepts(msg.tag):
             return
         t = msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
-        rpm = msg.omega / RPM
+        rpm = self._rpm = msg.omega / RPM
         if self.phase == "spinup" and rpm >= self.start_rpm - 1e-6:
             self.phase, self.t_phase = "dwell", t
         elif self.phase == "dwell" and t - self.t_phase >= self.dwell:

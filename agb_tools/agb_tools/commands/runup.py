@@ -24,6 +24,9 @@ def register(sub, common):
     p.add_argument("--network", action="store_true",
                    help="let the nodes discover peers on the network (default: this host only, "
                         "ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST)")
+    p.add_argument("--on-contact", dest="on_contact", choices=("continue", "abort"), default="continue",
+                   help="sleeve contact (model fe_nonlinear): continue the run-up (default) or abort it "
+                        "(the run-up node commands the speed to 0)")
     p.add_argument("--quiet", action="store_true", help="no progress lines")
     p.set_defaults(func=run)
 
@@ -51,13 +54,18 @@ def run(args) -> Result:
         raise UserError(f"--to {args.end_rpm:.0f} rpm exceeds the drive limit {max_rpm:.0f} rpm")
     ulim = load("controller", args.controller_overrides).float("output_limit")
 
-    curves, runs, lines, figs = {}, {}, [], []
+    curves, runs, lines, figs, tracks = {}, {}, [], [], {}
+    has_contact = plant.str("model") == "fe_nonlinear"          # the plant with a touchdown model
+    if has_contact:
+        import numpy as np
+        from agb_plant_sim.fe_nonlinear_plant import film_bearing_params
+        clearance = film_bearing_params(plant.section("fe_nonlinear")).float("bearing.clearance")
     for mode in modes:
         bag = args.out / "bags" / f"runup_{mode}"
         res = run_runup(RunupConfig(mode=mode, start_rpm=args.start_rpm, end_rpm=args.end_rpm,
                                     rate_rpm_s=args.rate, bag=bag, plant_overrides=args.overrides,
                                     controller_overrides=args.controller_overrides, namespace=ns,
-                                    network=args.network),
+                                    network=args.network, on_contact=args.on_contact),
                         progress=None if args.quiet or args.json else print_progress)
         # post-run analysis streamed over the bag (bounded memory; `agb analyze --bag` is the same)
         an = analyze_runup(bag, namespace=ns, wf_window=0.1)
@@ -75,15 +83,34 @@ def run(args) -> Result:
                       "sync_1x_at_7000rpm_m": at7k, "missed_commands": res.missed_commands,
                       "waterfall_1x_energy_share": share_1x, "live_max_radius_m": res.max_radius,
                       "bag_samples": an.samples, "bag_step_gaps": an.join_gaps, "valves": res.valves,
-                      "foreign_messages": res.foreign_messages, "command_on_rail_fraction": on_rail}
+                      "foreign_messages": res.foreign_messages, "command_on_rail_fraction": on_rail,
+                      "contact_events": res.contact_events, "contact_peak_n": res.contact_peak,
+                      "aborted_on_contact": res.aborted}
+        if has_contact:
+            td = _journal_track(bag, ns)
+            td["events"] = res.contact_events
+            tracks[mode] = td
+            runs[mode]["journal_max_eccentricity_ratio"] = float(np.max(np.hypot(td["ex"], td["ey"]), initial=0.0)
+                                                                 / clearance)
         lines.append(f"{mode:>4}: peak {env['peak'][i] * 1e6:7.2f} um at {env['rpm'][i]:6.0f} rpm, "
                      f"1X at 7000 rpm {at7k * 1e6 if at7k is not None else float('nan'):6.2f} um, "
                      f"touchdown samples {res.touchdown_samples}, 1X share {share_1x * 100:.0f} %, "
                      f"commands on the +-{ulim:g} V rail {on_rail * 100:.0f} % of the steps, "
                      f"{res.steps} steps in {res.wall_time:.1f} s wall -> {bag}")
+        if has_contact:
+            lines.append(f"{'':>4}  sleeve contact: {res.contact_events} events, peak contact force "
+                         f"{res.contact_peak:.1f} N, largest journal eccentricity "
+                         f"{runs[mode]['journal_max_eccentricity_ratio']:.3f} of the clearance"
+                         + (f"; run-up ABORTED at {res.aborted[1]:.0f} rpm (t = {res.aborted[0]:.3f} s)"
+                            if res.aborted else ""))
     fig = runup_envelope_figure(curves, limit, args.out / "runup_envelope.png",
                                 f"Run-up {args.start_rpm:.0f}-{args.end_rpm:.0f} rpm at {args.rate:.0f} rpm/s "
                                 f"(plant model: {plant.str('model')})")
+    if has_contact:
+        from agb_tools.figures import touchdown_figure
+        figs.append(touchdown_figure(tracks, clearance, args.out / "runup_touchdown.png",
+                                     f"Journal orbit and sleeve contact, run-up {args.start_rpm:.0f}-"
+                                     f"{args.end_rpm:.0f} rpm (fe_nonlinear)"))
     data = {"modes": runs, "limit_m": limit, "plant_model": plant.str("model"), "namespace": ns,
             "valves": plant.str("loop.valves")}
     if "off" in runs and len(runs) > 1:
@@ -97,6 +124,21 @@ def run(args) -> Result:
                 r["peak_ratio_to_off"] = r["peak_radial_m"] / runs["off"]["peak_radial_m"]
                 lines.append(f"{m}: run-up peak {r['peak_ratio_to_off']:.2f} x the uncontrolled one")
     return Result(data, "\n".join(lines), [fig] + figs)
+
+
+def _journal_track(bag, ns: str) -> dict:
+    """Journal position, contact force (peak per message) and speed at each bearing_state of a bag."""
+    import numpy as np
+    from agb_tools.bag import fields, read_bag
+    rec = read_bag(bag, [f"{ns}/bearing_state", f"{ns}/speed"])
+    bs = rec.get(f"{ns}/bearing_state", [])
+    sp = rec.get(f"{ns}/speed", [])
+    out = fields(bs, "ex", "ey", "contact_force_peak")
+    t_b = np.array([t for t, _ in bs], float)
+    t_s = np.array([t for t, _ in sp], float)
+    om = fields(sp, "omega")["omega"]
+    rpm = np.interp(t_b, t_s, om) * 30 / np.pi if len(t_s) else np.zeros(len(t_b))
+    return {"ex": out["ex"], "ey": out["ey"], "contact_force": out["contact_force_peak"], "rpm": rpm}
 
 
 def _on_rail_fraction(bag, ns: str, limit: float) -> float:
