@@ -308,6 +308,26 @@ def test_rub_friction_opposes_the_surface_motion(self_acting_plant):
     assert e[1] < 0 and np.hypot(*e) > pl.clearance
 
 
+def test_hammer_blow_drives_the_journal_onto_the_sleeve_and_it_rebounds():
+    """Calibrated rig, 4 bar, 3,000 rpm, coarse grid: a 400 N, 1 ms blow upward on the
+    disc throws the journal against the sleeve: contact events with a peak normal force,
+    the orbit bounded by the sleeve (the largest penetration is the peak force over the
+    contact stiffness, 0.3 um for 390 N), every state finite, and the journal back in
+    the film (no contact) once the blow is over."""
+    pl = _plant(*COARSE)
+    om = rpm_to_rad(3000.0)
+    pl.reset(om)
+    r_max, peak = 0.0, 0.0
+    for k in range(60):
+        pl.step_effective(np.full(4, pl.bias), np.array([-400.0, 0.0]) if 10 <= k < 15 else np.zeros(2), om)
+        assert np.all(np.isfinite(pl.z)) and np.all(np.isfinite(pl.P))
+        r_max = max(r_max, float(np.hypot(*pl.journal())))
+        peak = max(peak, pl.contact_state()["peak"])
+    assert pl.contact_events >= 1 and peak > 50.0
+    assert pl.clearance < r_max <= pl.clearance + peak / pl.contact.stiffness * 1.05
+    assert not pl.contact_state()["contact"]
+
+
 def test_plant_simulation_runs_fe_nonlinear_with_contact_fields():
     """Dispatch: PlantSimulation builds the nonlinear plant from plant.yaml, the
     disc output starts at zero (static equilibrium) and bearing() carries the

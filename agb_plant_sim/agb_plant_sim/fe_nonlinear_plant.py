@@ -22,8 +22,10 @@ contact with rub), integrated together each sample Ts:
 * when the journal can reach the sleeve within a sample the rotor is
   propagated in ``n_sub`` sub-samples with the contact force implicit in each
   (the impact lasts tens of microseconds), and the film keeps its sample;
-  should the film iteration fail, the sample is redone as ``n_sub`` film
-  sub-steps (variable-step BDF2).
+  should the coupled film iteration fail, the sample is redone staggered
+  (rotor, then the film at the journal's end position, repeated), and should
+  that fail too, with the film in 4, 16 or 64 sub-steps along the journal's
+  path (variable-step BDF), each counted in ``statistics()``.
 
 Gravity is an input (the journal starts at the static solver's equilibrium
 with the rotor in its static shape); unbalance and hammer forces act on the
@@ -83,6 +85,14 @@ def static_shape(model, e_journal, f_journal) -> np.ndarray:
     return q
 
 
+def _hermite(g0, g1, s: float, h: float) -> np.ndarray:
+    """Position (2,) at fraction ``s`` of a sample of length ``h`` on the cubic Hermite path
+    between the gap states g0, g1 = [e, e'] (4,) at its ends."""
+    h00, h10 = 2 * s ** 3 - 3 * s ** 2 + 1, s ** 3 - 2 * s ** 2 + s
+    h01, h11 = -2 * s ** 3 + 3 * s ** 2, s ** 3 - s ** 2
+    return h00 * g0[:2] + h10 * h * g0[2:] + h01 * g1[:2] + h11 * h * g1[2:]
+
+
 class FENonlinearPlant:
     """FE rotor + transient MRE film + sleeve contact, stepped at ``dt``.
 
@@ -120,6 +130,7 @@ class FENonlinearPlant:
         self.stepper = FilmStepper(self.film, {"euler": 1, "bdf2": 2, "bdf3": 3}[
             f.str("time_scheme", choices=("bdf3", "bdf2", "euler"))], f.float("tolerance", positive=True),
             f.int("max_iterations", lo=2), f.float("refresh_ratio", lo=0.0, hi=1.0))
+        self.relax_factor = f.float("relax_factor", lo=1.0)
         c = s.section("contact")
         self.n_sub = c.int("substeps", lo=1)
         self.coupling_tol = c.float("coupling_tolerance", positive=True)
@@ -154,7 +165,8 @@ class FENonlinearPlant:
         if not np.any(ok):
             rest = np.array([self.contact.radius, 0.0])
             self._disc_ref[:] = static_shape(model, rest, -self.load)[self.rotor.disc]
-        self.stats = dict(steps=0, contact_steps=0, film_substeps=0)
+        self.stats = dict(steps=0, contact_steps=0, film_substeps=0, film_substeps_4=0, film_substeps_16=0,
+                          film_substeps_64=0)
         self.u_eff = np.full(4, self.bias)
         self.reset(0.0)
 
@@ -253,7 +265,65 @@ class FENonlinearPlant:
             # film at the journal's end position, repeated), as in contact
             self.stepper.invalidate()
             self.stats["film_substeps"] += 1
-            self._advance(self.dt, staggered=True)
+            self.stepper.conservative = True
+            try:
+                self._advance(self.dt, staggered=True)
+            except FilmStepError:
+                # a violent transient (journal near the sleeve, large valve steps): the film in m
+                # sub-steps along the journal's path of the sample, m = 4, 16, 64 (the last with the
+                # tolerance x relax_factor), counted in statistics()
+                for m in (4, 16, 64):
+                    self.stepper.invalidate()
+                    self.stats[f"film_substeps_{m}"] += 1
+                    try:
+                        self._advance_film_substeps(self.dt, m, relax=self.relax_factor if m == 64 else 1.0)
+                        break
+                    except FilmStepError:
+                        if m == 64:
+                            raise
+            finally:
+                self.stepper.conservative = False
+
+    def _advance_film_substeps(self, h, m: int, relax: float = 1.0):
+        """One sample with the film in ``m`` sub-steps: the rotor over the sample with the
+        predicted film force (contact sub-samples), the film stepped along the journal's
+        cubic Hermite path between the two ends, then the rotor redone with the film force
+        reached (one coupling pass). The film history is restored if a sub-step fails."""
+        film, rot, st = self.film, self.rotor, self.stepper
+        i, w = self._bracket
+        z0, f0 = self.z, self.f0
+        lam = self.gb.bearing_number(self.omega)
+        cm = rot.contact.blended(i, w)
+        saved = (list(st.m_hist), list(st.P_hist), list(st.h_hist))
+        f1 = film.dF_dP @ (st.start(h) - 1.0)
+        z1, _ = self._contact_pass(cm, z0, f0, f1, self._fd)
+        g0, g1 = rot.gap_of(z0), rot.gap_of(z1)
+        fixed = np.zeros((2, 2))
+        bal = dict(injected=0.0, outflow=0.0, dmass_dt=0.0, residual=0.0)
+        st.relax = relax
+        try:
+            for j in range(1, m + 1):
+                e = _hermite(g0, g1, j / m, h)
+                P, ev, _ = self._solve(h / m, lambda f: (e, fixed, None), lam)
+                b = st.commit(h / m, P, ev, lam)
+                for k in bal:
+                    bal[k] += b[k] / m
+        except FilmStepError:
+            st.m_hist, st.P_hist, st.h_hist = saved
+            raise
+        finally:
+            st.relax = 1.0
+        f1 = film.dF_dP @ (P - 1.0)
+        z1, diag = self._contact_pass(cm, z0, f0, f1, self._fd)
+        if not (np.all(np.isfinite(z1)) and np.all(np.isfinite(P))):
+            st.m_hist, st.P_hist, st.h_hist = saved
+            raise FilmStepError("non-finite state after film sub-steps")
+        self.balance = bal
+        self.P = P
+        self.z, self.f0 = z1, f1
+        self._contact = {k: diag[k] for k in ("contact", "normal", "friction", "penetration", "force")}
+        self.contact_events += diag["events"]
+        self.contact_peak = max(self.contact_peak, diag["peak"])
 
     def _advance(self, h, staggered: bool = False):
         """One sample: free (film and rotor solved together) or, when the journal can
@@ -284,7 +354,7 @@ class FENonlinearPlant:
         if contact:
             self.stats["contact_steps"] += 1
             cm = rot.contact.blended(i, w)
-            f1 = film.dF_dP @ (self.stepper.predict(h) - 1.0)
+            f1 = film.dF_dP @ (self.stepper.start(h) - 1.0)
             fixed = np.zeros((2, 2))
             for _ in range(8):
                 z1, diag = self._contact_pass(cm, z0, f0, f1, fdisc)

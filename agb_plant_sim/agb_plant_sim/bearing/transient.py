@@ -206,6 +206,10 @@ class FilmStepper:
             raise ValueError(f"backward difference order must be 1, 2 or 3, got {order}")
         self.film, self.order, self.tol, self.maxit, self.refresh_ratio = film, order, tol, maxit, refresh_ratio
         self.stats = dict(newton_iterations=0, factorisations=0)
+        self.relax = 1.0          # tolerance factor (> 1 only for a last-resort retry of a failed step)
+        # retry of a failed step: start from the last accepted pressure (not the extrapolation, which can
+        # overshoot by an order of magnitude near touchdown) and refactorise every iteration (full Newton)
+        self.conservative = False
         self._lu = self._Z = self._lu_storage = None
         self.m_hist, self.P_hist, self.h_hist = [], [], []
 
@@ -236,36 +240,44 @@ class FilmStepper:
             pred += np.prod([(h - t[k]) / (t[j] - t[k]) for k in range(len(Ps)) if k != j]) * Pj
         return np.maximum(pred, 0.5 * Ps[0])
 
+    def start(self, h: float) -> np.ndarray:
+        """Starting pressure of a step: the extrapolation, or the last accepted field on a retry."""
+        return self.P_hist[0].copy() if self.conservative else self.predict(h)
+
     def solve(self, h: float, endpoint, lam: float, u_eff):
         """(P1, FilmEval, diag of the last endpoint call) of one step of length h at
         bearing number ``lam`` and effective voltages ``u_eff``. Does not commit."""
         film, sv = self.film, self.film.sv
         storage, hist = self.storage_terms(h)
-        P = self.predict(h)
-        tol, rn, rn_prev, refreshed = None, np.inf, np.inf, False
+        P = self.start(h)
+        tol, rn, rn_prev, refreshed = None, np.inf, np.inf, 0
         dFdP = film.dF_dP
-        for it in range(self.maxit + 1):
+        maxit = self.maxit if self.relax == 1.0 else 2 * self.maxit
+        for it in range(maxit + 1):
             e1, S, diag = endpoint(dFdP @ (P - 1.0))
             ev = film.evaluate(P, e1, u_eff, lam, storage, hist)
             rn = float(np.abs(ev.R).max())
             if not math.isfinite(rn):
                 break
             if tol is None:      # the static solver's residual scale: injected + Couette flux
-                tol = self.tol * max(1.0, float(np.sum((ev.g * film.ps ** 2) @ sv.W)), abs(lam) * 2 * np.pi)
+                tol = self.tol * self.relax * max(1.0, float(np.sum((ev.g * film.ps ** 2) @ sv.W)), abs(lam) * 2 * np.pi)
             if rn < tol:
                 self.stats["newton_iterations"] += it
                 self._storage, self._hist = storage, hist
                 return P, ev, diag
-            if it == self.maxit:
+            if it == maxit:
                 break
-            if (self._lu is None or self._lu_storage != storage
-                    or (not refreshed and (rn > self.refresh_ratio * rn_prev or it >= 6))):
+            # refactorise when the chord iteration contracts slowly (at most 3 times a step: a fresh
+            # Jacobian at the current iterate restores Newton's contraction after a large change of
+            # journal position or valve voltages)
+            if (self._lu is None or self._lu_storage != storage or self.conservative
+                    or (refreshed < 3 and (rn > self.refresh_ratio * rn_prev or (it >= 6 and not refreshed)))):
                 evj = film.evaluate(P, e1, u_eff, lam, storage, hist, jac=True)
                 self._lu = spla.splu(sv._matrix(evj.jac_vals), permc_spec=sv.permc)
                 self._Z = self._lu.solve(film.d_residual_d_e(P, evj, lam, storage))
                 self._lu_storage = storage
                 self.stats["factorisations"] += 1
-                refreshed = True
+                refreshed += 1
             x0 = self._lu.solve(ev.R)
             Y = self._Z @ S
             dP = -(x0 - Y @ np.linalg.solve(np.eye(2) + dFdP @ Y, dFdP @ x0))

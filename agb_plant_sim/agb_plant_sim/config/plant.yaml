@@ -63,6 +63,10 @@ fe_nonlinear:
     tolerance: 1.0e-9   # Newton stop on max |residual| / flux scale per step (static solver: 1e-10); film force error < 1e-4 N
     max_iterations: 12  # chord-Newton iterations per step before the step is redone in film sub-steps
     refresh_ratio: 0.3  # refactorise the film Jacobian when an iteration reduces the residual by less than this factor
+    relax_factor: 100.0 # [-] a sample whose coupled and staggered film iterations both fail (a violent transient: the journal
+                        #   near the sleeve in a large-unbalance run-up) is redone with the film in 4, 16, then 64 sub-steps
+                        #   along the journal's path; the 64 with the tolerance x this factor (that sample's mass balance then
+                        #   closes to 1e-4 instead of 1e-6). Counted in statistics() (film_substeps_m). [chosen]
     # Mixed lubrication near touchdown (the smooth-film MRE needs h > ~3 sigma, Patir & Cheng 1978, ASME J. Lubr.
     # Technol. 100:12): the film sees the journal softly saturated so that its gap never falls below min_gap.
     # sigma = composite roughness, ASSUMED ~0.7 um (ground steel journal Ra ~0.3 um, bored/honed bronze Ra ~0.5 um,
