@@ -50,26 +50,31 @@ def self_acting():
     return model, GasBearing(overrides=SELF_ACTING), gas_bearing_static_load(model)
 
 
-def test_self_acting_linear_threshold_is_a_half_frequency_whirl(self_acting):
+@pytest.fixture(scope="module")
+def linear_threshold(self_acting):
+    """(rpm, WhirlMode) of the self-acting rig's linear stability threshold in 11,000-11,500 rpm."""
+    model, gb, W = self_acting
+    return stability_threshold(model, gb, [W, 0.0], 11000.0, 11500.0, xtol_rpm=2.0, **SCAN)
+
+
+def test_self_acting_linear_threshold_is_a_half_frequency_whirl(linear_threshold):
     """Lund's coefficients at the whirl frequency: stable at 11,000 rpm, unstable at
     11,500 rpm, the crossing mode a subsynchronous whirl (whirl frequency ratio 0.42,
     79 Hz; measured 11,236 rpm on this grid, 11,277 rpm on the production grid)."""
-    model, gb, W = self_acting
-    rpm, m = stability_threshold(model, gb, [W, 0.0], 11000.0, 11500.0, xtol_rpm=10.0, **SCAN)
-    assert 11000.0 < rpm < 11500.0
+    rpm, m = linear_threshold
+    assert rpm is not None and 11000.0 < rpm < 11500.0
     assert 0.35 < m.wfr < 0.5 and abs(m.sigma) < 0.5
 
 
 @pytest.mark.slow
-def test_whirl_onset_of_the_transient_film_matches_the_linear_threshold(self_acting):
+def test_whirl_onset_of_the_transient_film_matches_the_linear_threshold(linear_threshold):
     """Self-acting film, calibrated rig, coarse grid: the nonlinear plant released
     0.07 um from the equilibrium at the grid speeds 11,000 and 11,500 rpm decays and
     grows (measured -5.4 and +5.4 1/s); the onset speed interpolated between them
     agrees with the linear threshold within 3 % (measured 0.1 %), and so does the
     whirl frequency ratio of the growing whirl (0.42)."""
     from agb_plant_sim.fe_nonlinear_plant import FENonlinearPlant
-    model, gb, W = self_acting
-    rpm_lin, m_lin = stability_threshold(model, gb, [W, 0.0], 11000.0, 11500.0, xtol_rpm=2.0, **SCAN)
+    rpm_lin, m_lin = linear_threshold
     p = load("plant", ["model=fe_nonlinear", "fe_nonlinear.valves=false", "fe_nonlinear.film_grid=coarse",
                        "fe_nonlinear.bearing_overrides=['injection.enabled=false']"])
     pl = FENonlinearPlant(p, p.float("step.dt"))
