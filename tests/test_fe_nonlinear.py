@@ -361,3 +361,22 @@ def test_runup_over_ros_with_the_nonlinear_plant(tmp_path):
     assert res.missed_commands == 0 and len(bs["ex"]) > 10
     assert np.all(np.isfinite(bs["ex"])) and np.all(np.isfinite(disp["x"]))
     assert not np.any(bs["contact"]) and np.all(bs["contact_force"] == 0.0)
+
+
+@pytest.mark.ros
+def test_runup_node_aborts_on_contact_recorded_in_the_bag(tmp_path):
+    """`agb runup --on-contact abort` path over ROS 2: self-acting film (no injection) at
+    0-100 rpm, so the journal rests on the sleeve from the start. The plant's bearing_state
+    carries the contact (in contact, normal force ~ the 35 N weight share, an event), the
+    bag records it, and the run-up node aborts at the first contact (speed commanded to 0)."""
+    from agb_tools.bag import fields, read_bag
+    from agb_tools.runup import RunupConfig, run_runup
+
+    res = run_runup(RunupConfig(mode="off", start_rpm=0.0, end_rpm=100.0, rate_rpm_s=5000.0, dwell=0.02,
+                                hold=0.01, bag=tmp_path / "td", namespace="/nl_contact", on_contact="abort",
+                                plant_overrides=["model=fe_nonlinear", *COARSE,
+                                                 "fe_nonlinear.bearing_overrides=['injection.enabled=false']"]))
+    bs = fields(read_bag(res.bag)["/nl_contact/bearing_state"], "contact", "contact_force", "contact_events")
+    assert res.aborted is not None and res.contact_events >= 1 and res.contact_peak > 0.0
+    assert np.any(bs["contact"]) and bs["contact_events"].max() >= 1
+    assert 10.0 < np.median(bs["contact_force"][bs["contact"]]) < 100.0       # carries the weight share, ringing
