@@ -53,9 +53,11 @@ fe_nonlinear:
   bearing_overrides: ["injection.supply_pressure=4.0e5"]   # J4's design point (4 bar, u0 = 5 V), as fe_linear
   valve_overrides: []
   film_grid: production # production (bearing.yaml grid, 96 x 24) | coarse (coarse_grid below)
-  coarse_grid:          # 4x fewer cells, same clustering. Error against the production grid: see
-    n_theta: 48         #   /work/notes and tests/test_fe_nonlinear.py (film force, K, D, equilibrium at 4 bar)
-    n_z: 12
+  coarse_grid:          # 4x fewer cells, same clustering. Error against the production grid (bench/bench_fe_nonlinear.py,
+    n_theta: 48         #   4 bar, 5 V, weight share, calibrated rig): equilibrium 30-36 nm of 5.8-6.1 um (0.6 %), synchronous
+    n_z: 12             #   K 0.6-1.1 %, D 1.8-2.1 % (of the largest term) at 0/6,000/12,000 rpm; unbalance response at 7,500 rpm
+                        #   1.7 %; self-acting whirl threshold 11,236 vs 11,277 rpm (0.4 %). Cost per sample (CPU, 1 thread, load
+                        #   ~10): production 1.45 ms at 3,000 rpm / 4.7 ms at 7,500 rpm with the unbalance, coarse 1.2 / 2.5 ms
   film:
     time_scheme: bdf3   # bdf3 | bdf2 | euler: backward difference of the film mass. BDF2 (L-stable) overstates the squeeze term by
                         #   (w h)^2/3 = 0.9 % at 133 Hz and Ts, which near a critical speed moves the unbalance response by 1.3 %;
