@@ -11,7 +11,7 @@ def register(sub, common):
     p = sub.add_parser("runup", parents=[common],
                        help="unbalance run-up over ROS 2 with bag and envelope figure")
     p.add_argument("--modes", default="off,pid,lqr",
-                   help="comma-separated controller modes to run (off, p, pid, lqr, pid_retuned); "
+                   help="comma-separated controller modes to run (off, p, pid, lqr, pid_retuned, lqr_scheduled); "
                         "default off,pid,lqr")
     p.add_argument("--from", dest="start_rpm", type=float, default=1000.0, help="start speed [rpm]")
     p.add_argument("--to", dest="end_rpm", type=float, default=11000.0, help="end speed [rpm]")
@@ -111,6 +111,11 @@ def run(args) -> Result:
         figs.append(touchdown_figure(tracks, clearance, args.out / "runup_touchdown.png",
                                      f"Journal orbit and sleeve contact, run-up {args.start_rpm:.0f}-"
                                      f"{args.end_rpm:.0f} rpm (fe_nonlinear)"))
+    if "lqr_scheduled" in modes:                  # issue 14: the schedule the run went through
+        from agb_controller.scheduled_lqr import schedule_from_params
+        from agb_tools.commands.control import schedule_figure
+        figs.append(schedule_figure(schedule_from_params(load("controller", args.controller_overrides)),
+                                    args.out / "lqr_schedule.png", (args.start_rpm, args.end_rpm)))
     data = {"modes": runs, "limit_m": limit, "plant_model": plant.str("model"), "namespace": ns,
             "valves": plant.str("loop.valves")}
     if "off" in runs and len(runs) > 1:
