@@ -138,6 +138,7 @@ class FENonlinearPlant:
         ok = self.table.ok[0, 0, 0]
         Kt = np.where(ok[:, None, None], self.table.K[0, 0, 0], 0.0)   # no equilibrium: no linear film part
         Dt = np.where(ok[:, None, None], self.table.D[0, 0, 0], 0.0)
+        self.K, self.D = Kt, Dt          # synchronous film coefficients on the speed grid (as fe_linear's K, D)
         self.rotor = RotorPropagator(model, self.speeds_rpm, dt, self.n_sub, Kt, Dt)
         kc = c.get_any("stiffness")
         if kc == "line_contact":
