@@ -89,7 +89,7 @@ fe_nonlinear:
     reference_load: 100.0    # [N] load at which the secant stiffness is taken (a few times the 35 N weight share)
     restitution: 0.8       # [-] coefficient of restitution of a journal impact (ASSUMED: metals at impact speeds < 0.1 m/s are
                            #   typically 0.6-0.9); sets the contact damping 2 zeta sqrt(k m), zeta = -ln e / sqrt(pi^2 + ln^2 e),
-                           #   m = the rigid rotor's effective mass at the journal (pivoting about the ball bearing, 4.10 kg) in
+                           #   m = the rigid rotor's effective mass at the journal (pivoting about the ball bearing, 4.12 kg) in
                            #   series with the housing's 1.5 kg when the housing is flexibly supported (reduced mass 1.10 kg:
                            #   the housing's support, 1/140 of the contact stiffness, does not act during an impact)
     friction: 0.3          # [-] Coulomb coefficient of the rub, dry steel on bronze (ASSUMED: tabulated 0.16 for bronze on steel
