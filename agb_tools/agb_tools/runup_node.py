@@ -99,6 +99,7 @@ class RunupNode(Node):
                 "aborted": self.aborted is not None}
 
     def _reset_profile(self) -> None:
+        self._t_ns = 0                      # simulated time of the last speed sample [ns]
         self.phase = "spinup"
         self._rpm = 0.0
         self.t_phase = 0.0
@@ -125,14 +126,18 @@ class RunupNode(Node):
             link.announce("done" if self.done else ("waiting" if w else "ready"), w)
 
     def _command(self, rpm: float, rate_rpm_s: float) -> None:
-        self.pub.publish(SpeedCommand(omega=rpm * RPM, acceleration=rate_rpm_s * RPM, tag=self.link.tag))
+        # stamped with the simulated time it is issued at (the replay guard of a keyed loop
+        # orders a sender's messages by stamp)
+        cmd = SpeedCommand(omega=rpm * RPM, acceleration=rate_rpm_s * RPM, tag=self.link.tag)
+        cmd.header.stamp.sec, cmd.header.stamp.nanosec = divmod(self._t_ns, 1_000_000_000)
+        self.link.publish(self.pub, cmd)
 
     @property
     def foreign(self) -> int:
         return self.link.foreign
 
     def _on_disp(self, msg: DiscDisplacement) -> None:
-        if not self.link.accepts(msg.tag):
+        if not self.link.accepts(msg, "displacement"):
             return
         r = math.hypot(msg.x, msg.y)
         self.max_radius = max(self.max_radius, r)
@@ -142,7 +147,7 @@ class RunupNode(Node):
                 self.diagnostics.update()
 
     def _on_bearing(self, msg: BearingState) -> None:
-        if not self.link.accepts(msg.tag):
+        if not self.link.accepts(msg, "bearing_state"):
             return
         self.contact_events = max(self.contact_events, int(msg.contact_events))
         self.contact_peak = max(self.contact_peak, float(msg.contact_force_peak), float(msg.contact_force))
@@ -160,8 +165,9 @@ class RunupNode(Node):
             self.link.announce("done")
 
     def _on_speed(self, msg: RotorSpeed) -> None:
-        if not self.link.accepts(msg.tag):
+        if not self.link.accepts(msg, "speed"):
             return
+        self._t_ns = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
         t = msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
         rpm = self._rpm = msg.omega / RPM
         if self.phase == "spinup" and rpm >= self.start_rpm - 1e-6:

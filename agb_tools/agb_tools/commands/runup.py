@@ -23,7 +23,11 @@ def register(sub, common):
                         "domain need different namespaces")
     p.add_argument("--network", action="store_true",
                    help="let the nodes discover peers on the network (default: this host only, "
-                        "ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST)")
+                        "ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST; a value already set in the "
+                        "environment is kept)")
+    p.add_argument("--unauthenticated", dest="authenticate", action="store_false",
+                   help="no per-run loop key: the nodes tell each other apart by the tags alone "
+                        "(README threat model)")
     p.add_argument("--on-contact", dest="on_contact", choices=("continue", "abort"), default="continue",
                    help="sleeve contact (model fe_nonlinear): continue the run-up (default) or abort it "
                         "(the run-up node commands the speed to 0)")
@@ -65,7 +69,8 @@ def run(args) -> Result:
         res = run_runup(RunupConfig(mode=mode, start_rpm=args.start_rpm, end_rpm=args.end_rpm,
                                     rate_rpm_s=args.rate, bag=bag, plant_overrides=args.overrides,
                                     controller_overrides=args.controller_overrides, namespace=ns,
-                                    network=args.network, on_contact=args.on_contact),
+                                    network=args.network, authenticate=args.authenticate,
+                                    on_contact=args.on_contact),
                         progress=None if args.quiet or args.json else print_progress)
         # post-run analysis streamed over the bag (bounded memory; `agb analyze --bag` is the same)
         an = analyze_runup(bag, namespace=ns, wf_window=0.1)
@@ -84,6 +89,7 @@ def run(args) -> Result:
                       "waterfall_1x_energy_share": share_1x, "live_max_radius_m": res.max_radius,
                       "bag_samples": an.samples, "bag_step_gaps": an.join_gaps, "valves": res.valves,
                       "foreign_messages": res.foreign_messages, "command_on_rail_fraction": on_rail,
+                      "authenticated": res.authenticated,
                       "contact_events": res.contact_events, "contact_peak_n": res.contact_peak,
                       "aborted_on_contact": res.aborted}
         if has_contact:
