@@ -29,7 +29,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from agb_plant_sim.params import ParamError, Params, load
+from agb_common.params import ParamError, Params, load
 
 __all__ = ["SampleLimits", "IdentificationConfig"]
 
@@ -43,7 +43,7 @@ class SampleLimits:
     speed: float
 
     @classmethod
-    def from_params(cls, p: Params | None = None) -> "SampleLimits":
+    def from_params(cls, p: Params | None = None) -> SampleLimits:
         r = (p if p is not None else load("identification")).section("record")
         return cls(r.float("max_displacement", positive=True), r.float("max_force", positive=True),
                    r.float("max_speed", positive=True))
@@ -93,7 +93,7 @@ class IdentificationConfig:
 
     @classmethod
     def from_params(cls, p: Params | None = None, *, dt: float | None = None,
-                    gap: float | None = None) -> "IdentificationConfig":
+                    gap: float | None = None) -> IdentificationConfig:
         """From identification.yaml; ``dt`` / ``gap`` are the defaults for
         ``record.sample_time`` / ``record.gap`` when those are null (the plant's
         step and the bearing clearance)."""
@@ -105,14 +105,14 @@ class IdentificationConfig:
         if r.get_any("sample_time", None) is not None:
             dt = r.float("sample_time", positive=True, hi=0.45 / band[0])
         elif dt is None:
-            dt = load("plant").float("step.dt", positive=True)
+            dt = load("agb_plant_sim:plant").float("step.dt", positive=True)
         if not (np.isfinite(dt) and 0 < dt <= 0.45 / band[0]):
             raise ParamError(p.source, "record.sample_time",
                              f"the plant's step {dt} s is outside (0, 0.45 / band[0] = {0.45 / band[0]:g}] s")
         if r.get_any("gap", None) is not None:
             gap = r.float("gap", positive=True)
         elif gap is None:
-            gap = load("bearing").float("bearing.clearance", positive=True)
+            gap = load("agb_plant_sim:bearing").float("bearing.clearance", positive=True)
         buffer = nd.float("buffer", positive=True, hi=600.0)
         window = r.float("window", positive=True, hi=buffer)
         pre = r.int("pre_samples", lo=0, hi=max(int(window / dt) - 1, 0))
