@@ -53,7 +53,7 @@ def core_step(overrides, rpm, n, repeats=3):
         for _ in range(n):
             sim.step(u)
         best = min(best, ((time.perf_counter() - t0) / n, (time.process_time() - c0) / n))
-    stats = getattr(sim.plant, "statistics", lambda: {})()
+    stats = getattr(sim.plant, "statistics", dict)()
     return best, stats
 
 

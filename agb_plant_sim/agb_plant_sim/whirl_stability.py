@@ -75,16 +75,18 @@ def least_stable_mode(model, gb, omega: float, load, voltages=None, f_min: float
 
     grid = 2 * math.pi * np.geomspace(f_min, f_max, n_scan)
     r = math.sqrt(grid[1] / grid[0])
-    seeds = []
+    seeds: list[complex] = []
     for w in grid:
-        lam = _modes(model, omega, *coeffs(w), 2 * f_max)
+        K, D = coeffs(w)
+        lam = _modes(model, omega, K, D, 2 * f_max)
         seeds += [l for l in lam if w / r <= l.imag < w * r
                   and not any(abs(l - x) < 0.05 * abs(l) for x in seeds)]
     found: list[WhirlMode] = []
     for lam in seeds:
         w = lam.imag
         for _ in range(iterations):
-            cand = _modes(model, omega, *coeffs(w), 2 * f_max)
+            K, D = coeffs(w)
+            cand = _modes(model, omega, K, D, 2 * f_max)
             lam = cand[np.argmin(abs(cand - lam))]
             done = abs(lam.imag - w) <= tol * w
             w = lam.imag
