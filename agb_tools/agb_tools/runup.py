@@ -71,6 +71,8 @@ class RunupConfig:
     network: bool = False             # False: ROS discovery limited to this host (README threat model)
     authenticate: bool = True         # a per-run secret key signs and checks every loop message
     command_timeout: float = 2.0      # [s] wall time the plant waits for a step's input before degrading
+    live_port: int | None = None      # serve the run live to Foxglove on this port (live_view.py); 0: any free port
+    live_wait: float = 0.0            # [s] with live_port: wait up to this long for a client to subscribe
     on_contact: str = "continue"      # sleeve contact (fe_nonlinear): continue | abort (run-up node: speed to 0)
 
 
@@ -89,6 +91,7 @@ class RunupResult:
     foreign_messages: int = 0         # dropped by the loop's nodes as not from the run
     authenticated: bool = False       # the loop's messages were signed with a per-run key
     rejected_by: dict = field(default_factory=dict)   # foreign messages by cause (pairing/signature/replay)
+    live: dict | None = None          # live view: url and messages sent per channel
     contact_events: int = 0           # sleeve contacts begun (fe_nonlinear's touchdown model; 0 for the others)
     contact_peak: float = 0.0         # [N] largest normal contact force
     aborted: tuple | None = None      # (t [s], rpm) where the run-up node aborted on contact
@@ -152,6 +155,7 @@ def run_runup(cfg: RunupConfig, progress=None) -> RunupResult:
     rclpy.init(context=ctx, args=[])
     nodes = []
     keydir = None
+    server = live = None
     try:
         ns = cfg.namespace
         auth = []
@@ -192,6 +196,15 @@ def run_runup(cfg: RunupConfig, progress=None) -> RunupResult:
             parameter_overrides=auth + [P("overwrite", value=cfg.overwrite)])
         nodes.append(recorder)
         keydir = _remove_key(keydir)        # every node holds the key: none left on disk
+        if cfg.live_port is not None:
+            from agb_tools.live_view import LAYOUT, LiveServer, LiveView
+            server = LiveServer(port=cfg.live_port)
+            live = LiveView(recorder, server, ns, topics, stamp_fn=recorder.stamp_fn, dt=plant.dt)
+            print(f"live view: {server.url} (Foxglove: open connection -> Foxglove WebSocket; "
+                  f"layout {LAYOUT})", file=sys.stderr, flush=True)
+            if cfg.live_wait > 0 and not server.subscribed.wait(cfg.live_wait):
+                print(f"live view: no client within {cfg.live_wait:g} s; running anyway", file=sys.stderr,
+                      flush=True)
 
         ex = make_executor(ctx)
         for n in nodes:
@@ -223,12 +236,15 @@ def run_runup(cfg: RunupConfig, progress=None) -> RunupResult:
                            authenticated=plant.link.authenticated,
                            rejected_by={k: sum(n.link.rejected_by.get(k, 0) for n in nodes if hasattr(n, "link"))
                                         for k in ("pairing", "signature", "replay")},
+                           live=None if live is None else {"url": server.url, "sent": dict(live.sent)},
                            contact_events=runup.contact_events, contact_peak=runup.contact_peak,
                            aborted=runup.aborted)
     finally:
         _remove_key(keydir)
         for n in reversed(nodes):       # recorder first: the bag is closed on every path
             n.destroy_node()
+        if server is not None:
+            server.stop()
         rclpy.try_shutdown(context=ctx)
 
 

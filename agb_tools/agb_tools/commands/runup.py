@@ -28,6 +28,12 @@ def register(sub, common):
     p.add_argument("--unauthenticated", dest="authenticate", action="store_false",
                    help="no per-run loop key: the nodes tell each other apart by the tags alone "
                         "(README threat model)")
+    p.add_argument("--live", action="store_true",
+                   help="serve the run-up live to Foxglove over its WebSocket protocol (needs foxglove-sdk, "
+                        "agb[live]); layout: agb_tools/config/foxglove_layout.json")
+    p.add_argument("--live-port", type=int, default=8765, help="with --live: port on 127.0.0.1 (default 8765; 0: any)")
+    p.add_argument("--live-wait", type=float, default=0.0, metavar="SECONDS",
+                   help="with --live: wait up to this long for a client to subscribe before the run starts")
     p.add_argument("--on-contact", dest="on_contact", choices=("continue", "abort"), default="continue",
                    help="sleeve contact (model fe_nonlinear): continue the run-up (default) or abort it "
                         "(the run-up node commands the speed to 0)")
@@ -51,6 +57,15 @@ def run(args) -> Result:
     if args.end_rpm <= args.start_rpm or args.rate <= 0:
         raise UserError("need --to > --from and --rate > 0")
     ns = _namespace(args.namespace)
+    if args.live:
+        if not 0 <= args.live_port <= 65535:
+            raise UserError(f"--live-port must be 0..65535, got {args.live_port}")
+        if not (math.isfinite(args.live_wait) and args.live_wait >= 0):
+            raise UserError(f"--live-wait must be a finite number >= 0, got {args.live_wait}")
+        try:
+            import foxglove  # noqa: F401
+        except ImportError:
+            raise UserError("--live needs the foxglove-sdk package: pip install foxglove-sdk (or agb[live])") from None
     plant = load("agb_plant_sim:plant", args.overrides)           # validates the overrides up front
     limit = plant.float("limits.displacement", positive=True)
     max_rpm = plant.float("speed.max_omega") * 60 / (2 * math.pi)
@@ -70,7 +85,8 @@ def run(args) -> Result:
                                     rate_rpm_s=args.rate, bag=bag, plant_overrides=args.overrides,
                                     controller_overrides=args.controller_overrides, namespace=ns,
                                     network=args.network, authenticate=args.authenticate,
-                                    on_contact=args.on_contact),
+                                    live_port=args.live_port if args.live else None,
+                                    live_wait=args.live_wait, on_contact=args.on_contact),
                         progress=None if args.quiet or args.json else print_progress)
         # post-run analysis streamed over the bag (bounded memory; `agb analyze --bag` is the same)
         an = analyze_runup(bag, namespace=ns, wf_window=0.1)
@@ -89,7 +105,7 @@ def run(args) -> Result:
                       "waterfall_1x_energy_share": share_1x, "live_max_radius_m": res.max_radius,
                       "bag_samples": an.samples, "bag_step_gaps": an.join_gaps, "valves": res.valves,
                       "foreign_messages": res.foreign_messages, "command_on_rail_fraction": on_rail,
-                      "authenticated": res.authenticated,
+                      "authenticated": res.authenticated, "live": res.live,
                       "contact_events": res.contact_events, "contact_peak_n": res.contact_peak,
                       "aborted_on_contact": res.aborted}
         if has_contact:
