@@ -20,12 +20,16 @@ from dataclasses import dataclass
 from typing import Any
 from collections.abc import Callable, Iterable
 
-import rclpy
-from builtin_interfaces.msg import Time
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from agb_common import dds_profile
 
-from agb_common.params import ParamError, Params, load
-from agb_common.qos import (COMMAND_PUB, COMMAND_SUB, EVENT_PUB, EVENT_SUB, STATE_PUB, STATE_SUB, STREAM_DEPTH,
+dds_profile.ensure()       # before rclpy creates a participant (see agb_common/qos.py)
+
+import rclpy  # noqa: E402
+from builtin_interfaces.msg import Time  # noqa: E402
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor  # noqa: E402
+
+from agb_common.params import ParamError, Params, load  # noqa: E402
+from agb_common.qos import (COMMAND_PUB, COMMAND_SUB, EVENT_PUB, EVENT_SUB, STATE_PUB, STATE_SUB, STREAM_DEPTH,  # noqa: E402
                             STREAM_PUB, STREAM_SUB)
 
 __all__ = ["run_node", "make_executor", "stamp", "message_type", "load_node_params", "Spec", "declare_params",
@@ -291,6 +295,27 @@ def _one_line(exc: BaseException) -> str:
     return text[:400] + ("..." if len(text) > 400 else "")
 
 
+def _malformed_param(args: list[str]) -> str:
+    """The first ``-p NAME:=VALUE`` of the ``--ros-args`` part of ``args`` whose
+    VALUE is not YAML (rcl parses it as YAML), described in one line, else ''."""
+    import yaml
+    ros = False
+    for i, a in enumerate(args):
+        if a == "--ros-args":
+            ros = True
+        elif a == "--":
+            ros = False
+        elif ros and a in ("-p", "--param") and i + 1 < len(args):
+            name, sep, value = args[i + 1].partition(":=")
+            if not sep:
+                return f"-p {args[i + 1]!r}: expected NAME:=VALUE"
+            try:
+                yaml.safe_load(value)
+            except yaml.YAMLError as exc:
+                return f"-p {name}:={value!r}: value is not valid YAML ({_one_line(exc).split(' in ')[0]})"
+    return ""
+
+
 def make_executor(context: Any) -> Any:
     """The events executor (about 10x faster round trips than the
     single-threaded one here, ROS_ENV.md) unless ``AGB_EXECUTOR=single``."""
@@ -313,8 +338,13 @@ def run_node(factory: Callable[[], Any], args: list[str] | None = None,
     line) is bad, or the factory raises one of ``user_errors``.
     """
     from rclpy._rclpy_pybind11 import RCLError
+    args = args if args is not None else sys.argv
+    bad = _malformed_param(args)
+    if bad:                                 # rcl would log its own error line before ours
+        print(f"error: bad ROS command line: {bad}", file=sys.stderr)
+        return 2
     try:
-        rclpy.init(args=args if args is not None else sys.argv)
+        rclpy.init(args=args)
     except RCLError as exc:                 # e.g. -p name:=<malformed YAML>
         print(f"error: bad ROS command line: {_one_line(exc)}", file=sys.stderr)
         return 2
