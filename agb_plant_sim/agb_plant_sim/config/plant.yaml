@@ -53,9 +53,11 @@ fe_nonlinear:
   bearing_overrides: ["injection.supply_pressure=4.0e5"]   # J4's design point (4 bar, u0 = 5 V), as fe_linear
   valve_overrides: []
   film_grid: production # production (bearing.yaml grid, 96 x 24) | coarse (coarse_grid below)
-  coarse_grid:          # 4x fewer cells, same clustering. Error against the production grid: see
-    n_theta: 48         #   /work/notes and tests/test_fe_nonlinear.py (film force, K, D, equilibrium at 4 bar)
-    n_z: 12
+  coarse_grid:          # 4x fewer cells, same clustering. Error against the production grid (bench/bench_fe_nonlinear.py,
+    n_theta: 48         #   4 bar, 5 V, weight share, calibrated rig): equilibrium 30-36 nm of 5.8-6.1 um (0.6 %), synchronous
+    n_z: 12             #   K 0.6-1.1 %, D 1.8-2.1 % (of the largest term) at 0/6,000/12,000 rpm; unbalance response at 7,500 rpm
+                        #   1.7 %; self-acting whirl threshold 11,236 vs 11,277 rpm (0.4 %). Cost per sample (CPU, 1 thread, load
+                        #   ~10): production 1.45 ms at 3,000 rpm / 4.7 ms at 7,500 rpm with the unbalance, coarse 1.2 / 2.5 ms
   film:
     time_scheme: bdf3   # bdf3 | bdf2 | euler: backward difference of the film mass. BDF2 (L-stable) overstates the squeeze term by
                         #   (w h)^2/3 = 0.9 % at 133 Hz and Ts, which near a critical speed moves the unbalance response by 1.3 %;
@@ -63,6 +65,10 @@ fe_nonlinear:
     tolerance: 1.0e-9   # Newton stop on max |residual| / flux scale per step (static solver: 1e-10); film force error < 1e-4 N
     max_iterations: 12  # chord-Newton iterations per step before the step is redone in film sub-steps
     refresh_ratio: 0.3  # refactorise the film Jacobian when an iteration reduces the residual by less than this factor
+    relax_factor: 100.0 # [-] a sample whose coupled and staggered film iterations both fail (a violent transient: the journal
+                        #   near the sleeve in a large-unbalance run-up) is redone with the film in 4, 16, then 64 sub-steps
+                        #   along the journal's path; the 64 with the tolerance x this factor (that sample's mass balance then
+                        #   closes to 1e-4 instead of 1e-6). Counted in statistics() (film_substeps_m). [chosen]
     # Mixed lubrication near touchdown (the smooth-film MRE needs h > ~3 sigma, Patir & Cheng 1978, ASME J. Lubr.
     # Technol. 100:12): the film sees the journal softly saturated so that its gap never falls below min_gap.
     # sigma = composite roughness, ASSUMED ~0.7 um (ground steel journal Ra ~0.3 um, bored/honed bronze Ra ~0.5 um,
@@ -83,7 +89,9 @@ fe_nonlinear:
     reference_load: 100.0    # [N] load at which the secant stiffness is taken (a few times the 35 N weight share)
     restitution: 0.8       # [-] coefficient of restitution of a journal impact (ASSUMED: metals at impact speeds < 0.1 m/s are
                            #   typically 0.6-0.9); sets the contact damping 2 zeta sqrt(k m), zeta = -ln e / sqrt(pi^2 + ln^2 e),
-                           #   m = the rigid rotor's effective mass at the journal (pivoting about the ball bearing)
+                           #   m = the rigid rotor's effective mass at the journal (pivoting about the ball bearing, 4.12 kg) in
+                           #   series with the housing's 1.5 kg when the housing is flexibly supported (reduced mass 1.10 kg:
+                           #   the housing's support, 1/140 of the contact stiffness, does not act during an impact)
     friction: 0.3          # [-] Coulomb coefficient of the rub, dry steel on bronze (ASSUMED: tabulated 0.16 for bronze on steel
                            #   lubricated, 0.45-0.51 static for aluminium bronze / brass on steel clean and dry; kinetic below static;
                            #   Blau 2001, Tribol. Int. 34:585, on why such tables are only indicative)
