@@ -73,6 +73,7 @@ class RunupConfig:
     command_timeout: float = 2.0      # [s] wall time the plant waits for a step's input before degrading
     live_port: int | None = None      # serve the run live to Foxglove on this port (live_view.py); 0: any free port
     live_wait: float = 0.0            # [s] with live_port: wait up to this long for a client to subscribe
+    on_contact: str = "continue"      # sleeve contact (fe_nonlinear): continue | abort (run-up node: speed to 0)
 
 
 @dataclass
@@ -91,6 +92,9 @@ class RunupResult:
     authenticated: bool = False       # the loop's messages were signed with a per-run key
     rejected_by: dict = field(default_factory=dict)   # foreign messages by cause (pairing/signature/replay)
     live: dict | None = None          # live view: url and messages sent per channel
+    contact_events: int = 0           # sleeve contacts begun (fe_nonlinear's touchdown model; 0 for the others)
+    contact_peak: float = 0.0         # [N] largest normal contact force
+    aborted: tuple | None = None      # (t [s], rpm) where the run-up node aborted on contact
 
 
 class _StopOnSignal:
@@ -182,7 +186,8 @@ def run_runup(cfg: RunupConfig, progress=None) -> RunupResult:
             P("rate_rpm_s", value=float(cfg.rate_rpm_s)),
             P("dwell", value=float(cfg.dwell)),
             P("hold", value=float(cfg.hold)),
-            P("limit", value=limit)])
+            P("limit", value=limit),
+            P("on_contact", value=cfg.on_contact)])
         nodes.append(runup)
         topics = {t: ty for t, ty in RECORDED.items() if valves == "node" or t != "valve_state"}
         recorder = RecorderNode(
@@ -231,7 +236,9 @@ def run_runup(cfg: RunupConfig, progress=None) -> RunupResult:
                            authenticated=plant.link.authenticated,
                            rejected_by={k: sum(n.link.rejected_by.get(k, 0) for n in nodes if hasattr(n, "link"))
                                         for k in ("pairing", "signature", "replay")},
-                           live=None if live is None else {"url": server.url, "sent": dict(live.sent)})
+                           live=None if live is None else {"url": server.url, "sent": dict(live.sent)},
+                           contact_events=runup.contact_events, contact_peak=runup.contact_peak,
+                           aborted=runup.aborted)
     finally:
         _remove_key(keydir)
         for n in reversed(nodes):       # recorder first: the bag is closed on every path
