@@ -160,7 +160,7 @@ gas_bearing:
     enabled: false
     mass: 1.5                     # [estimated] kg: aluminium housing (~100 x 50 mm, bore 40 mm: ~0.9 kg) +
                                   #   bronze sleeve (~0.2 kg) + four injector systems with P-841.3B stacks (~0.4 kg)
-    kx: 1.0e8                     # [N/m] vertical support stiffness (placeholder-free default: stiff; calibrated value in calibration.yaml)
+    kx: 1.0e8                     # [N/m] vertical support stiffness (default: stiff; the calibrated value is in calibration.yaml)
     ky: 1.0e8                     # [N/m] horizontal support stiffness
     cx: 0.0                       # [N s/m] vertical support damping
     cy: 0.0                       # [N s/m] horizontal support damping
