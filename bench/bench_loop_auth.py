@@ -2,8 +2,8 @@
 
     python bench/bench_loop_auth.py [--no-runup]
 
-Measured in the same run (threads pinned to 1), BEFORE (bench/loop_auth_v1.py, a frozen
-copy of loop_auth.py as first landed) and AFTER (the installed agb_plant_sim.loop_auth),
+Measured in the same run (threads pinned to 1), BEFORE (agb_plant_sim/loop_auth.py as first
+landed, commit db3bde9, read from the git history) and AFTER (the installed agb_plant_sim.loop_auth),
 the two checked to give the same MACs first:
   * per message: sign (canonical payload + keyed BLAKE2b-64) and verify from the
     message object, for each hot type; the recorder's check from the CDR bytes;
@@ -203,9 +203,30 @@ def measure(mod, msgs, topic, memo=None):
 KEY = b""
 
 
+FIRST_LANDED = "db3bde9"   # loop_auth.py before the speed-up: the "before" of the same-run comparison
+
+
+def load_first_landed():
+    """loop_auth.py as first landed, from the git history (needs a clone with that commit)."""
+    import subprocess
+    import types
+    root = Path(__file__).resolve().parents[1]
+    try:
+        src = subprocess.run(["git", "-C", str(root), "show",
+                              f"{FIRST_LANDED}:agb_plant_sim/agb_plant_sim/loop_auth.py"],
+                             capture_output=True, text=True, check=True).stdout
+    except (OSError, subprocess.CalledProcessError) as exc:
+        raise SystemExit(f"bench_loop_auth: needs the git history with commit {FIRST_LANDED} "
+                         f"for the 'before' figures ({exc})") from None
+    mod = types.ModuleType("loop_auth_first_landed")
+    sys.modules[mod.__name__] = mod          # dataclasses look their module up
+    exec(compile(src, mod.__name__, "exec"), mod.__dict__)
+    return mod
+
+
 def main():
     global KEY
-    import loop_auth_v1 as before
+    before = load_first_landed()
 
     from agb_plant_sim import loop_auth as after
     KEY = after.new_key()
