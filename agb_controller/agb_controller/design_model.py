@@ -138,11 +138,16 @@ def operating_point(plant_params: Params | None = None) -> dict:
 
 def full_model(rpm: float, plant_params: Params | None = None) -> FullModel:
     """The full 144-state continuous model at ``rpm`` (MRE K, D, B* there)."""
-    from agb_plant_sim.rotor.rig import state_space
-
     ctx = _context(plant_params)
     K, D, Bs = ctx.coefficients(rpm)
-    m = ctx.model
+    return model_with(ctx.model, rpm, K, D, Bs)
+
+
+def model_with(m, rpm: float, K: np.ndarray, D: np.ndarray, Bs: np.ndarray) -> FullModel:
+    """The continuous model of rotor model ``m`` at ``rpm`` with the film's K, D, B* given
+    (:func:`full_model`'s, or perturbed ones); E maps a force at the disc/sensor node."""
+    from agb_plant_sim.rotor.rig import state_space
+
     A, B, C = state_space(m, rpm * math.pi / 30, K, D, Bstar=Bs)
     n = m.ndof
     d = m.meta["sensor_node"]

@@ -206,7 +206,6 @@ def controller_factory(mode: str, cp: Params | None = None):
     made once: for sweeps."""
     cp = cp if cp is not None else load("controller")
     if mode == "lqr":
-        from agb_controller.lqr import design_from_params
         ss = controller_ss(mode, cp)
         return lambda rpm: ss
     if mode == "lqr_scheduled":
@@ -419,8 +418,7 @@ class Perturbation:
     def full_model(self, rpm: float, plant_params: Params | None = None):
         """The full model at ``rpm`` with this perturbation (film K, D, B* of the
         calibrated table scaled; housing support of the rotor model replaced)."""
-        from agb_controller.design_model import FullModel, _context
-        from agb_plant_sim.rotor.rig import build_rig, state_space
+        from agb_controller.design_model import _context, model_with
 
         ctx = _context(plant_params)
         K, D, Bs = ctx.coefficients(rpm)
@@ -429,12 +427,7 @@ class Perturbation:
         D = D * v["film_d_scale"]
         Bs = Bs * v["valve_exponent"] / UNCERTAINTY["valve_exponent"][1]
         m = _rig_model(v["housing_kx"], v["housing_ky"], v["housing_c"], plant_params)
-        A, B, C = state_space(m, rpm * math.pi / 30, K, D, Bstar=Bs)
-        n = m.ndof
-        d = m.meta["sensor_node"]
-        E = np.zeros((2 * n, 2))
-        E[n:] = m.Minv[:, [4 * d, 4 * d + 1]]
-        return FullModel(rpm, A, B, C, K, D, Bs, E)
+        return model_with(m, rpm, K, D, Bs)
 
 
 _RIGS: dict = {}
