@@ -112,6 +112,23 @@ def orbits_figure(orbits: list, path: str | Path, limit: float | None = None, ti
     return save_figure(fig, path)
 
 
+def hysteresis_axes(ax: Any, ol: dict, cl: dict, w_ol: float, w_cl: float, u_max: float,
+                    travel: float, source: str = "", xlabel: str = "Input voltage [V]") -> None:
+    """Thesis Fig. 2.9 on ``ax``: settled valve position against the stair voltage, open
+    loop (``ol``) and with the PD loop (``cl``), hysteresis widths ``w_*`` as fractions of
+    the travel [m] in the legend; ``source`` is appended to the labels (e.g. ", from the bag")."""
+    um = 1e6
+    ax.plot(ol["levels"], ol["settled"] * um, "o-", color="C0", ms=4,
+            label=f"No control{source} (width {100 * w_ol:.1f} %)")
+    ax.plot(cl["levels"], cl["settled"] * um, "s-", color="C3", ms=4,
+            label=f"With PD control{source} (width {100 * w_cl:.2f} %)")
+    ax.set_xlabel(xlabel)
+    ax.set_ylabel("Valve position [µm]")
+    ax.set_xlim(0, u_max)
+    ax.set_ylim(0, travel * um * 1.05)
+    ax.grid(True, alpha=0.3)
+
+
 def touchdown_figure(runs: dict, clearance: float, path: str | Path, title: str = "") -> str:
     """Journal orbits in the bearing with the sleeve (contact circle, radius
     ``clearance`` [m]) and the contact force against speed, one line per

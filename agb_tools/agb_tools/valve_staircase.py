@@ -141,7 +141,7 @@ def plot_staircases(path: str | Path, ol: dict, cl: dict, w_ol: float, w_cl: flo
                     u_max: float = 10.0) -> Path:
     """Fig. 2.9 from the bags: settled extension against the stair voltage,
     open loop and with the PD loop, plus every recorded sample (thin)."""
-    from agb_tools.figures import save_figure
+    from agb_tools.figures import hysteresis_axes, save_figure
     from agb_tools.plotting import pyplot
     plt = pyplot()
     path = Path(path)
@@ -150,15 +150,8 @@ def plot_staircases(path: str | Path, ol: dict, cl: dict, w_ol: float, w_cl: flo
     fig, ax = plt.subplots(figsize=(6.4, 4.8))
     ax.plot(ol["command_v"], ol["position"] * um, color="C0", lw=0.5, alpha=0.4)
     ax.plot(cl["command_v"], cl["position"] * um, color="C3", lw=0.5, alpha=0.4)
-    ax.plot(ol["levels"], ol["settled"] * um, "o-", color="C0", ms=4,
-            label=f"No control, from the bag (width {100 * w_ol:.1f} %)")
-    ax.plot(cl["levels"], cl["settled"] * um, "s-", color="C3", ms=4,
-            label=f"With PD control, from the bag (width {100 * w_cl:.2f} %)")
-    ax.set_xlabel("Input voltage (bottom stack command) [V]")
-    ax.set_ylabel("Valve position [µm]")
-    ax.set_xlim(0, u_max)
-    ax.set_ylim(0, travel * um * 1.05)
-    ax.grid(True, alpha=0.3)
+    hysteresis_axes(ax, ol, cl, w_ol, w_cl, u_max, travel, source=", from the bag",
+                    xlabel="Input voltage (bottom stack command) [V]")
     ax.legend(loc="upper left", fontsize=8)
     ax.set_title("Piezo valve hysteresis through valve_node (cf. thesis Fig. 2.9)")
     save_figure(fig, path, dpi=120)

@@ -124,22 +124,14 @@ def _over_ros(args, prm, step_v, dwell, data, figures) -> str:
 
 
 def _plot(out, prm, ol, cl, w_ol, w_cl):
+    from agb_tools.figures import hysteresis_axes
     from agb_tools.plotting import pyplot
     plt = pyplot()
 
     out.mkdir(parents=True, exist_ok=True)
     path = out / "valve_hysteresis.png"
     fig, ax = plt.subplots(figsize=(6.4, 4.8))
-    um = 1e6
-    ax.plot(ol["levels"], ol["settled"] * um, "o-", color="C0", ms=4,
-            label=f"No control (width {100 * w_ol:.1f} %)")
-    ax.plot(cl["levels"], cl["settled"] * um, "s-", color="C3", ms=4,
-            label=f"With PD control (width {100 * w_cl:.2f} %)")
-    ax.set_xlabel("Input voltage [V]")
-    ax.set_ylabel("Valve position [µm]")
-    ax.set_xlim(0, prm.u_max)
-    ax.set_ylim(0, prm.travel * um * 1.05)
-    ax.grid(True, alpha=0.3)
+    hysteresis_axes(ax, ol, cl, w_ol, w_cl, prm.u_max, prm.travel)
     ax.legend(loc="upper left")
     ins = ax.inset_axes([0.62, 0.08, 0.35, 0.3])
     ins.plot(ol["t"], ol["ref"], color="k", lw=1)
