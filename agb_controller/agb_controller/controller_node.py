@@ -5,7 +5,7 @@
 * publishes ``valve_command`` (agb_msgs/ValveCommand) answering each
   measurement with the same step index, and ``controller_status``
   (agb_msgs/ControllerStatus) every ``status_every`` measurements and
-  whenever the watchdog trips or clears;
+  whenever the watchdog trips or clears or a call or parameter change is refused;
 * service ``set_mode`` (agb_msgs/SetControllerMode): off | p | pid | lqr |
   pid_retuned | lqr_scheduled; the ROS parameter ``mode`` does the same
   (``ros2 param set``, ``set_parameters``). A switch is bumpless: the new
@@ -34,11 +34,16 @@ against an actuator that does not act.
 """
 from __future__ import annotations
 
+import math
+import struct
 import time
 from functools import partial
 
 import numpy as np
 from rclpy.node import Node
+from rclpy.serialization import deserialize_message
+
+from agb_common.loop_codec import ENCAPSULATION, codec, frame_end
 
 from agb_controller.pid import MODES, build_controller
 from agb_msgs.msg import ControllerStatus, DiscDisplacement, PlantStatus, RotorSpeed, ValveCommand
@@ -49,6 +54,11 @@ from agb_plant_sim.ros_common import (STATE_PUB, STATE_SUB, STREAM_PUB, STREAM_S
                                       load_node_params, run_node)
 
 _U32 = 2**32 - 1
+#: raw CDR of the loop topics (issue 10: agb_common/loop_codec.py)
+_DISP, _SPEED, _CMD = codec("DiscDisplacement"), codec("RotorSpeed"), codec("ValveCommand")
+_QDD = struct.Struct("<Qdd")
+_CMD_BODY = struct.Struct("<QddQQQ")             # ValveCommand after its header: step, ux, uy, tag
+_ZEROS = bytes(8)
 #: bounds of a gain changed at run time (both channels): far beyond any gain of controller.yaml
 #: (|kp| <= 0.34e6 V/m, |ki| <= 700 V/(m s), kd <= 125 V s/m), so only a slip (a missing exponent,
 #: an extra factor of 1e3) or a non-number is refused
@@ -94,24 +104,31 @@ class ControllerNode(Node):
         self.rejected = self.duplicates = self.stale = self.refused = 0
         self.count = 0
         self.last_step = -1
-        self.last_header = None
-        self._last_cmd: ValveCommand | None = None
+        self._last_raw: bytes | None = None       # the last measurement answered (its header: the status')
+        self._last_cmd: bytes | None = None
         self.last_seen = time.monotonic()
         self.tripped = False
         self.actuator_lost = False
         self.pub_cmd = self.create_publisher(ValveCommand, "valve_command", STREAM_PUB)
         self.pub_status = self.create_publisher(ControllerStatus, "controller_status", STATE_PUB)
-        self.create_subscription(DiscDisplacement, "displacement", self._on_measurement, STREAM_SUB)
+        # the loop topics as raw CDR (issue 10), decoded with loop_codec and checked from the bytes
+        self.create_subscription(DiscDisplacement, "displacement", self._on_measurement_raw, STREAM_SUB, raw=True)
         self.create_subscription(PlantStatus, "plant_status", self._on_plant_status, STATE_SUB)
-        self.create_subscription(RotorSpeed, "speed", self._on_speed, STREAM_SUB)
+        self.create_subscription(RotorSpeed, "speed", self._on_speed_raw, STREAM_SUB, raw=True)
         self.create_service(SetControllerMode, "set_mode", self._on_set_mode)
         self.link = LoopLink(self, "controller", upstream_role="plant",
                              outputs=[(self.pub_cmd, ("valve", "plant"))])
         self.link.on_session = self._on_session
+        self._accept_disp = self.link.cdr_input("displacement", "DiscDisplacement")
+        self._accept_speed = self.link.cdr_input("speed", "RotorSpeed")
+        self._send_cmd = self.link.cdr_output(self.pub_cmd, "ValveCommand")
         # set_mode: the paired run-up node, an allowed caller, or with a loop key a key holder
         self.calls = CallGuard(self, session=lambda: self.link.session,
                                trusted=lambda: [p.sender for p in self.link.peers_in_session("runup")],
                                auth=self.link.auth, guard=self.link.guard)
+        # a refused `ros2 param set` of a keyed loop is in the next status at once (the periodic
+        # one may not come before the run ends)
+        self.calls.on_refused = self._publish_status
         self.create_timer(min(self.watchdog / 2, 0.05), self._on_timer)
         self.diagnostics = Diagnostics(self, "controller", self.health, DIAGNOSTICS)
 
@@ -135,11 +152,29 @@ class ControllerNode(Node):
         self.ctrl, self.mode = ctrl, mode
 
     def _on_speed(self, msg: RotorSpeed) -> None:
-        if not self.link.accepts(msg, "speed"):
+        """A speed as a message object (the raw path does the work)."""
+        self._on_speed_raw(_SPEED.from_message(msg))
+
+    def _on_speed_raw(self, raw: bytes) -> None:
+        if raw[:2] != b"\x00\x01":                # not plain little-endian CDR: through rclpy
+            raw = _SPEED.from_message(deserialize_message(raw, RotorSpeed))
+        if not self._accept_speed(raw):
             return
-        self.omega = float(msg.omega)
-        if hasattr(self.ctrl, "set_speed"):
-            self.ctrl.set_speed(self.omega)
+        self.omega = _QDD.unpack_from(raw, _SPEED.body_offset(raw))[1]
+        set_speed = getattr(self.ctrl, "set_speed", None)
+        if set_speed is not None:
+            set_speed(self.omega)
+
+    @property
+    def last_header(self):
+        """The header of the last measurement answered (None before the first)."""
+        if self._last_raw is None:
+            return None
+        from std_msgs.msg import Header
+        sec, ns, frame = _DISP.decode(self._last_raw)[:3]
+        h = Header(frame_id=frame)
+        h.stamp.sec, h.stamp.nanosec = sec, ns
+        return h
 
     def _set_status_every(self, n: int) -> None:
         self.status_every = n
@@ -187,6 +222,7 @@ class ControllerNode(Node):
         self.u = np.zeros(2)
         self.last_step = -1
         self._last_cmd = None
+        self._last_raw = None
         self.actuator_lost = False
         if old:
             self.get_logger().info(f"new session {new:016x}: controller state reset")
@@ -196,20 +232,27 @@ class ControllerNode(Node):
         return self.link.foreign
 
     def _on_measurement(self, msg: DiscDisplacement) -> None:
-        if not self.link.accepts(msg, "displacement"):
+        """A measurement as a message object (the raw path does the work)."""
+        self._on_measurement_raw(_DISP.from_message(msg))
+
+    def _on_measurement_raw(self, raw: bytes) -> None:
+        if raw[:2] != b"\x00\x01":                # not plain little-endian CDR: through rclpy
+            raw = _DISP.from_message(deserialize_message(raw, DiscDisplacement))
+        if not self._accept_disp(raw):
             return
-        k = msg.step
+        off = _DISP.body_offset(raw)
+        k, x, yy = _QDD.unpack_from(raw, off)
         if k <= self.last_step:
             if k == self.last_step and self._last_cmd is not None:
                 self.duplicates += 1
-                self.link.publish(self.pub_cmd, self._last_cmd)
+                self._send_cmd(self._last_cmd)
             else:
                 self.stale += 1
                 self.get_logger().warning(f"dropped a measurement of step {k} (already at {self.last_step}; "
                                           f"{self.stale} stale so far)", throttle_duration_sec=1.0)
             return
-        y = np.array([msg.x, msg.y])
-        if not np.all(np.isfinite(y)):
+        if not (math.isfinite(x) and math.isfinite(yy)):
+            y = np.array([x, yy])
             self.rejected += 1
             self.diagnostics.update()
             self.get_logger().warning(f"rejected non-finite measurement {y}", throttle_duration_sec=1.0)
@@ -218,7 +261,7 @@ class ControllerNode(Node):
             self.last_seen = time.monotonic()
         else:
             faults = self.ctrl.rejected + self.ctrl.resets      # the core's own input checks
-            self.e_last = self.reference - y
+            self.e_last = self.reference - np.array([x, yy])
             self.u = self.ctrl.update(self.e_last)
             if self.ctrl.rejected + self.ctrl.resets != faults:
                 self.rejected += 1
@@ -229,11 +272,14 @@ class ControllerNode(Node):
                 if self.tripped:
                     self.tripped = False
                     self._publish_status()
-        cmd = ValveCommand(step=k, ux=float(self.u[0]), uy=float(self.u[1]), tag=self.link.tag)
-        cmd.header = msg.header
-        self.link.publish(self.pub_cmd, cmd)
+        # the command: the measurement's header (stamp, frame_id; padding zeroed), then step, ux, uy, tag
+        tag = self.link.tag
+        fe = frame_end(raw)                         # end of the header's frame_id string
+        cmd = (ENCAPSULATION + raw[4:fe] + _ZEROS[:off - fe]
+               + _CMD_BODY.pack(k, float(self.u[0]), float(self.u[1]), tag.sender, tag.session, 0))
+        self._send_cmd(cmd)
         self._last_cmd = cmd
-        self.last_step, self.last_header = k, msg.header
+        self.last_step, self._last_raw = k, raw
         self.count += 1
         if self.status_every > 0 and self.count % self.status_every == 0:
             self._publish_status()

@@ -448,6 +448,32 @@ class LoopAuth:
             return sender, session, step_unpack(raw, n)[0], mac
         return check
 
+    def cdr_signer(self, topic: str, typename: str):
+        """For a hot type: a function raw -> raw signed, for bytes in plain CDR
+        little-endian whose tag (sender, session) is set (the raw loop of issue
+        10, agb_common/loop_codec.py). The MAC is the one :meth:`sign` gives the
+        same message (the canonical payload is taken from the bytes, as
+        :meth:`cdr_checker` does), so object and raw peers check each other."""
+        p = _PACK.get(typename)
+        if p is None:
+            raise KeyError(f"{typename}: not a fixed-layout loop type ({', '.join(_PACK)})")
+        state = self._state(topic)
+        remember = self._remember
+        size, tag_size, verbatim = p[0].size, _TAG.size, typename in _VERBATIM
+        fixed = p[0]
+
+        def sign(raw: bytes) -> bytes:
+            end = len(raw) - tag_size
+            n = end - size
+            data = raw[end:end + 16] + raw[4:12] + (raw[n:end] if verbatim
+                                                     else fixed.pack(*fixed.unpack_from(raw, n)))
+            h = state.copy()
+            h.update(data)
+            mac = int.from_bytes(h.digest(), "little") or _NONZERO
+            remember(topic, data, mac)
+            return raw[:-8] + mac.to_bytes(8, "little")
+        return sign
+
 
 def sign_request(auth: LoopAuth, service: str, req, session: int, sender: int | None = None):
     """Sign a service request (agb_msgs srv with a ``tag``) for ``service`` (the

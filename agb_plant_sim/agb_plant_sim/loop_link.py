@@ -48,6 +48,7 @@ import secrets
 import time
 from dataclasses import dataclass
 
+from agb_common.loop_codec import TAG as _TAG
 from agb_msgs.msg import LoopPeer, LoopTag
 from agb_plant_sim.loop_auth import KeyError_, LoopAuth, ReplayGuard, order_of, read_key
 from agb_plant_sim.params import ParamError
@@ -322,6 +323,52 @@ class LoopLink:
             return False
         return self.auth is None or self.verify(msg, topic)
 
+    # -- raw CDR on the data path (issue 10: agb_common/loop_codec.py) ---------------
+    def cdr_input(self, topic: str, typename: str, sender=None, observe: bool = True):
+        """The raw-bytes form of :meth:`accepts` (``sender`` None) or :meth:`in_session`
+        (``sender()`` gives the sender id) for one topic of a fixed-layout loop type:
+        a function ``accept(raw) -> bool`` for plain little-endian CDR bytes (the
+        tag is read from their end; with a key the MAC and the replay order from the
+        bytes, :meth:`LoopAuth.cdr_checker`). Same rules and counters as the object
+        path; ``observe`` (the upstream's answer) refreshes ``last_accept`` as
+        :meth:`accepts` does."""
+        t = self.topic(topic)
+        check = self.auth.cdr_checker(t, typename.rsplit("/", 1)[-1]) if self.auth is not None else None
+        fresh, tag_unpack, clock = self.guard.fresh, _TAG.unpack_from, time.monotonic
+
+        def accept(raw) -> bool:
+            s, session, mac = tag_unpack(raw, len(raw) - 24)
+            want = self.upstream if sender is None else sender()
+            if not (session == self.session and s == want and session and want):
+                self.reject(f"session {session:016x}, sender {s:016x}")
+                return False
+            if check is not None:
+                ok = check(raw)
+                if not ok:
+                    self.reject(f"{t}: {'unsigned' if mac == 0 else 'bad signature'}, sender {s:016x}",
+                                "signature")
+                    return False
+                if not fresh(t, *ok):
+                    self.reject(f"{t}: replayed or out of order, sender {s:016x}", "replay")
+                    return False
+            if observe and sender is None:
+                self.last_accept = clock()
+            return True
+        return accept
+
+    def cdr_output(self, pub, typename: str):
+        """A function ``send(raw)`` publishing plain little-endian CDR bytes of a
+        fixed-layout loop type on ``pub``, signed first when keyed (the MAC from the
+        bytes, :meth:`LoopAuth.cdr_signer`; the bytes' tag must be this node's)."""
+        publish = pub.publish
+        if self.auth is None:
+            return publish
+        sign = self.auth.cdr_signer(pub.topic_name, typename.rsplit("/", 1)[-1])
+
+        def send(raw) -> None:
+            publish(sign(raw))
+        return send
+
     def reject(self, what: str, why: str = "pairing") -> None:
         self.foreign += 1
         self.rejected_by[why] = self.rejected_by.get(why, 0) + 1
@@ -370,6 +417,8 @@ class CallGuard:
             raise ParamError(f"node {node.get_fully_qualified_name()}", "parameter allowed_callers",
                              f"expected hex sender ids or '*', got {allowed}") from None
         self.refused = 0
+        #: called after a refused runtime parameter change (the node may publish its status)
+        self.on_refused = None
         self._internal = False
         if self.auth is not None:
             node.add_on_set_parameters_callback(self._on_set_parameters)
@@ -391,6 +440,8 @@ class CallGuard:
         if self._internal:
             return SetParametersResult(successful=True)
         self.refused += 1
+        if self.on_refused is not None:
+            self.on_refused()
         return SetParametersResult(successful=False, reason=(
             "the loop is keyed (README threat model): its parameters are read-only while it runs; "
             "use its signed services"))

@@ -57,11 +57,15 @@ outside [0, ``speed.max_omega``] are refused with a reason and counted.
 from __future__ import annotations
 
 import math
+import struct
 import time
 
 import numpy as np
 from rclpy.node import Node
+from rclpy.serialization import deserialize_message
 from rosgraph_msgs.msg import Clock
+
+from agb_common.loop_codec import codec, stamp_parts
 
 from agb_msgs.msg import (BearingState, DiscDisplacement, ImpactForce, PlantStatus, RotorSpeed, SpeedCommand,
                           ValveCommand, ValveState)
@@ -75,6 +79,14 @@ from agb_plant_sim.ros_common import (COMMAND_SUB, EVENT_PUB, EVENT_SUB, STATE_P
 #: kept for the nodes that import it: the reader profile of per-step data
 LOOP_QOS = STREAM_SUB
 _U32 = 2**32 - 1
+#: raw CDR of the loop topics (issue 10: agb_common/loop_codec.py)
+_DISP, _SPEED, _BEARING = codec("DiscDisplacement"), codec("RotorSpeed"), codec("BearingState")
+_STATE, _CMD = codec("ValveState"), codec("ValveCommand")
+_U_EFF = struct.Struct("<Q128x4d")    # ValveState: step, 4 arrays of 4 float64, effective_voltage
+_QDD = struct.Struct("<Qdd")
+_CLOCK = struct.Struct("<4siI")                 # rosgraph_msgs/Clock: builtin_interfaces/Time
+#: how often the plant asks whether its clock topic has readers [s of wall time]
+CLOCK_READERS_CHECK = 0.1
 
 PARAMS = [
     Spec("lockstep", True, "wait for the loop input of each step (false: free-run)"),
@@ -154,13 +166,15 @@ class PlantNode(Node):
         self.pub_disp = self.create_publisher(DiscDisplacement, "displacement", STREAM_PUB)
         self.pub_speed = self.create_publisher(RotorSpeed, "speed", STREAM_PUB)
         self.pub_clock = self.create_publisher(Clock, v["clock_topic"], 10)
+        self._clock_readers, self._clock_check = 0, 0.0     # /clock only with readers
         self.pub_bearing = self.create_publisher(BearingState, "bearing_state", STREAM_PUB)
         self.pub_force = self.create_publisher(ImpactForce, "impact_force", EVENT_PUB)
         self.pub_status = self.create_publisher(PlantStatus, "plant_status", STATE_PUB)
+        # the loop input as raw CDR (issue 10): decoded with loop_codec, checked from the bytes
         if self.valve_source == "node":
-            self.create_subscription(ValveState, "valve_state", self._on_valve_state, STREAM_SUB)
+            self.create_subscription(ValveState, "valve_state", self._on_valve_state_raw, STREAM_SUB, raw=True)
         else:
-            self.create_subscription(ValveCommand, "valve_command", self._on_command, STREAM_SUB)
+            self.create_subscription(ValveCommand, "valve_command", self._on_command_raw, STREAM_SUB, raw=True)
         self.create_subscription(SpeedCommand, "speed_command", self._on_speed, COMMAND_SUB)
         self.create_subscription(ImpactForce, "impact", self._on_impact, EVENT_SUB)
         self.create_service(TriggerImpact, "trigger_impact", self._on_trigger)
@@ -169,6 +183,15 @@ class PlantNode(Node):
                                       (self.pub_bearing, ()), (self.pub_force, ())],
                              session=new_id())
         self.link.on_paired = self._on_paired
+        self._accept_state = self.link.cdr_input("valve_state", "ValveState")
+        self._accept_cmd = self.link.cdr_input("valve_command", "ValveCommand")
+        self._send_disp = self.link.cdr_output(self.pub_disp, "DiscDisplacement")
+        self._send_speed = self.link.cdr_output(self.pub_speed, "RotorSpeed")
+        self._send_bearing = self.link.cdr_output(self.pub_bearing, "BearingState")
+        self._pack_disp, self._pack_speed = _DISP.packer(b"disc"), _SPEED.packer(b"")
+        self._pack_bearing = _BEARING.packer(b"gas_bearing")
+        self._publish_clock = self.pub_clock.publish
+        self.on_done = None                        # called once when the run reaches its duration
         # who may hit the disc (trigger_impact, impact): the paired run-up node, an allowed
         # caller, or with a loop key a holder of the key (loop_link.CallGuard)
         self.calls = CallGuard(self, session=lambda: self.link.session,
@@ -256,6 +279,7 @@ class PlantNode(Node):
             self.link.announce("waiting", why)
             return
         self.get_logger().info("loop complete: stepping")
+        self._clock_check = 0.0                    # ask for the clock's readers at the first step
         self._set_state("running")
         self.link.announce("running", "")
         self._publish()
@@ -266,32 +290,47 @@ class PlantNode(Node):
 
     # -- inputs ----------------------------------------------------------------------
     def _on_valve_state(self, msg: ValveState) -> None:
-        if not self.link.accepts(msg, "valve_state"):
+        """A valve state as a message object (the raw path does the work)."""
+        self._on_valve_state_raw(_STATE.from_message(msg))
+
+    def _on_valve_state_raw(self, raw: bytes) -> None:
+        if raw[:2] != b"\x00\x01":                # not plain little-endian CDR: through rclpy
+            raw = _STATE.from_message(deserialize_message(raw, ValveState))
+        if not self._accept_state(raw):
             return
-        u = np.asarray(msg.effective_voltage, float)
-        if not (np.all(np.isfinite(u)) and np.all(u >= 0.0) and np.all(u <= self.u_max)):
+        step, a, b, c, d = _U_EFF.unpack_from(raw, _STATE.body_offset(raw))
+        u_max = self.u_max
+        if 0.0 <= a <= u_max and 0.0 <= b <= u_max and 0.0 <= c <= u_max and 0.0 <= d <= u_max:
+            self.u_eff = np.array((a, b, c, d))     # NaN fails every comparison: rejected below
+        else:
+            u = np.array((a, b, c, d))
             self.rejected_commands += 1
             self.diagnostics.update()
             self.get_logger().warning(f"rejected effective voltages {u} (not finite or outside [0, {self.u_max}] V; "
                                       f"{self.rejected_commands} so far); holding {self.u_eff}",
                                       throttle_duration_sec=1.0)
-        else:
-            self.u_eff = u
-        self._answered(msg.step)
+        self._answered(step)
 
     def _on_command(self, msg: ValveCommand) -> None:
-        if not self.link.accepts(msg, "valve_command"):
+        """A valve command as a message object (the raw path does the work)."""
+        self._on_command_raw(_CMD.from_message(msg))
+
+    def _on_command_raw(self, raw: bytes) -> None:
+        if raw[:2] != b"\x00\x01":
+            raw = _CMD.from_message(deserialize_message(raw, ValveCommand))
+        if not self._accept_cmd(raw):
             return
-        u = np.array([msg.ux, msg.uy])
-        if not np.all(np.isfinite(u)):
+        step, ux, uy = _QDD.unpack_from(raw, _CMD.body_offset(raw))
+        if math.isfinite(ux) and math.isfinite(uy):
+            self.u = np.array((ux, uy))
+        else:
+            u = np.array((ux, uy))
             self.rejected_commands += 1
             self.diagnostics.update()
             self.get_logger().warning(f"rejected non-finite valve command {u} "
                                       f"({self.rejected_commands} so far); holding {self.u}",
                                       throttle_duration_sec=1.0)
-        else:
-            self.u = u
-        self._answered(msg.step)
+        self._answered(step)
 
     def _answered(self, step: int) -> None:
         if not self.lockstep or self.done or self.state == "waiting":
@@ -433,6 +472,8 @@ class PlantNode(Node):
                 self._set_state("done")
                 self.link.announce("done", "")
                 self.get_logger().info(f"duration {self.duration} s reached at step {self.sim.k}")
+                if self.on_done is not None:
+                    self.on_done()
                 return
             self._publish()
             if self.sim.k % self.status_every == 0:
@@ -504,25 +545,30 @@ class PlantNode(Node):
             diag.update()
 
     def _publish(self) -> None:
+        """The measurement of step k as raw CDR (loop_codec): speed, displacement, every
+        ``clock_every`` steps the clock (only while it has readers), every ``bearing_every``
+        steps the bearing state. Same values and stamps as the message objects had."""
         m = self.sim.measurement()
-        t = stamp(m["step"] * self.dt)
+        k = m["step"]
+        sec, ns = stamp_parts(k * self.dt)
         tag = self.link.tag
-        d = DiscDisplacement(step=m["step"], x=m["x"], y=m["y"], tag=tag)
-        d.header.stamp = t
-        d.header.frame_id = "disc"
-        s = RotorSpeed(step=m["step"], omega=m["omega"], angle=m["angle"], tag=tag)
-        s.header.stamp = t
-        self.link.publish(self.pub_speed, s)
-        self.link.publish(self.pub_disp, d)
-        if self.clock_every > 0 and m["step"] % self.clock_every == 0:
-            self.pub_clock.publish(Clock(clock=t))
-        if self.bearing_every > 0 and m["step"] % self.bearing_every == 0:
+        sender, session = tag.sender, tag.session
+        self._send_speed(self._pack_speed(sec, ns, k, m["omega"], m["angle"], sender, session, 0))
+        self._send_disp(self._pack_disp(sec, ns, k, m["x"], m["y"], sender, session, 0))
+        if self.clock_every > 0 and k % self.clock_every == 0:
+            now = time.monotonic()
+            if now >= self._clock_check:           # a rcl call: asked at most every CLOCK_READERS_CHECK s
+                self._clock_readers = self.pub_clock.get_subscription_count()
+                self._clock_check = now + CLOCK_READERS_CHECK
+            if self._clock_readers:
+                self._publish_clock(_CLOCK.pack(b"\x00\x01\x00\x00", sec, ns))
+        if self.bearing_every > 0 and k % self.bearing_every == 0:
             b = self.sim.bearing()
             if b is not None:
-                msg = BearingState(step=m["step"], tag=tag, **b)
-                msg.header.stamp = t
-                msg.header.frame_id = "gas_bearing"
-                self.link.publish(self.pub_bearing, msg)
+                self._send_bearing(self._pack_bearing(
+                    sec, ns, k, b["ex"], b["ey"], b["fx"], b["fy"], b["eccentricity_ratio"], b["touchdown"],
+                    b["contact"], b["contact_force"], b["friction_force"], b["contact_force_peak"],
+                    b["contact_events"], sender, session, 0))
 
     def _pending(self) -> None:
         """Speed commands that came before their run-up node's announcement:

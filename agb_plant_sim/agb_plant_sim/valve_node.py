@@ -30,8 +30,13 @@ Parameters: ``params_file`` (default ``"valve"``) and ``overrides``
 """
 from __future__ import annotations
 
-from rclpy.node import Node
+import struct
 
+import numpy as np
+from rclpy.node import Node
+from rclpy.serialization import deserialize_message
+
+from agb_common.loop_codec import ENCAPSULATION, codec, frame_end
 from agb_msgs.msg import ValveCommand, ValveState
 from agb_plant_sim.diagnostics import WARN, Check, Diagnostics
 from agb_plant_sim.loop_link import LoopLink
@@ -39,6 +44,29 @@ from agb_plant_sim.piezo_valve import build_valves
 from agb_plant_sim.ros_common import STREAM_PUB, STREAM_SUB, load_node_params, run_node
 
 __all__ = ["ValveNode", "main"]
+
+#: raw CDR of the loop topics (issue 10: agb_common/loop_codec.py)
+_CMD, _STATE = codec("ValveCommand"), codec("ValveState")
+_QDD = struct.Struct("<Qdd")
+_STEP = struct.Struct("<Q")
+_TAIL = struct.Struct("<3IQQQ")          # ValveState after saturated: counters, tag
+_STAMP = struct.Struct("<iI")
+_F8 = np.dtype("<f8")
+_ZEROS = bytes(8)
+_U32 = 2**32 - 1
+
+
+def _f8x4(a) -> bytes:
+    """Four float64 of a state array as CDR bytes (numpy float64 arrays as they are)."""
+    if type(a) is np.ndarray and a.dtype == _F8 and a.size == 4:
+        return a.tobytes()
+    return struct.pack("<4d", *(float(x) for x in a))
+
+
+def _bool4(a) -> bytes:
+    if type(a) is np.ndarray and a.dtype == np.bool_ and a.size == 4:
+        return a.tobytes()
+    return bytes(bool(x) for x in a)
 
 #: the valve node's health on /diagnostics (diagnostics.py)
 DIAGNOSTICS = [
@@ -56,14 +84,18 @@ class ValveNode(Node):
         self.params = load_node_params(self, "valve")
         self.valves = build_valves(self.params)
         self.pub = self.create_publisher(ValveState, "valve_state", STREAM_PUB)
-        self.sub = self.create_subscription(ValveCommand, "valve_command", self._on_command, STREAM_SUB)
+        # raw CDR in and out (issue 10), decoded with loop_codec and checked from the bytes
+        self.sub = self.create_subscription(ValveCommand, "valve_command", self._on_command_raw, STREAM_SUB,
+                                            raw=True)
         self.link = LoopLink(self, "valve", upstream_role="controller", outputs=[(self.pub, ("plant",))])
+        self._accept = self.link.cdr_input("valve_command", "ValveCommand")
+        self._send = self.link.cdr_output(self.pub, "ValveState")
         self.link.on_session = self._on_session
         self.commands_received = 0
         self.duplicates = 0
         self.stale = 0
         self.last_step = -1
-        self._last_out: ValveState | None = None
+        self._last_out: bytes | None = None       # the last state sent (raw CDR, unsigned)
         self.create_timer(0.05, self._handshake)
         self._rejected = 0
         self._saturated = False
@@ -105,44 +137,53 @@ class ValveNode(Node):
         return self.link.foreign
 
     def _on_command(self, msg: ValveCommand) -> None:
-        if not self.link.accepts(msg, "valve_command"):
+        """A command as a message object (the raw path does the work)."""
+        self._on_command_raw(_CMD.from_message(msg))
+
+    def _on_command_raw(self, raw: bytes) -> None:
+        if raw[:2] != b"\x00\x01":                # not plain little-endian CDR: through rclpy
+            raw = _CMD.from_message(deserialize_message(raw, ValveCommand))
+        if not self._accept(raw):
             return
         self.commands_received += 1
-        k = msg.step
+        off = _CMD.body_offset(raw)
+        k, ux, uy = _QDD.unpack_from(raw, off)
         if k <= self.last_step:
             if k == self.last_step and self._last_out is not None:
                 self.duplicates += 1                  # answered again, model not stepped twice
-                self.link.publish(self.pub, self._last_out)
+                self._send(self._last_out)
             else:
                 self.stale += 1
                 self.get_logger().warning(f"dropped a command for step {k} (already at {self.last_step}; "
                                           f"{self.stale} stale so far)", throttle_duration_sec=1.0)
             return
-        st = self.valves.step(msg.ux, msg.uy)
+        st = self.valves.step(ux, uy)
         self._rejected = int(st.rejected_commands)
         self._saturated = bool(any(st.saturated))
         if st.rejected:
             self.diagnostics.update()
             self.get_logger().warning(
-                f"rejected non-finite valve command (ux={msg.ux}, uy={msg.uy}) at step "
-                f"{msg.step}; holding ux={st.ux:g}, uy={st.uy:g} "
+                f"rejected non-finite valve command (ux={ux}, uy={uy}) at step "
+                f"{k}; holding ux={st.ux:g}, uy={st.uy:g} "
                 f"({st.rejected_commands} rejected so far)",
                 throttle_duration_sec=1.0)
-        out = ValveState(step=k, position=st.position, gap=st.gap, voltage=st.voltage,
-                         command=st.command, effective_voltage=st.u_eff, pd_filter_state=st.pd_state,
-                         saturated=st.saturated.tolist(),
-                         rejected_commands=min(int(st.rejected_commands), 2**32 - 1),
-                         stale_commands=min(self.stale, 2**32 - 1),
-                         foreign_messages=min(self.link.foreign, 2**32 - 1),
-                         tag=self.link.tag)
-        out.header.frame_id = msg.header.frame_id
-        if msg.header.stamp.sec == 0 and msg.header.stamp.nanosec == 0:
-            out.header.stamp = self.get_clock().now().to_msg()
+        # the state: the command's header (its stamp, or the node clock's for a zero stamp; its
+        # frame_id), then step, the six arrays, saturated, counters, tag (loop_codec's layout)
+        fe = frame_end(raw)
+        if raw[4:12] == _ZEROS:
+            now = self.get_clock().now().nanoseconds
+            head = ENCAPSULATION + _STAMP.pack(*divmod(now, 1_000_000_000)) + raw[12:fe]
         else:
-            out.header.stamp = msg.header.stamp
+            head = ENCAPSULATION + raw[4:fe]
+        tag = self.link.tag
+        out = b"".join((head, _ZEROS[:off - fe], _STEP.pack(k), _f8x4(st.position), _f8x4(st.gap),
+                        _f8x4(st.voltage), _f8x4(st.command), _f8x4(st.u_eff), _f8x4(st.pd_state),
+                        _bool4(st.saturated),
+                        _TAIL.pack(min(int(st.rejected_commands), _U32), min(self.stale, _U32),
+                                   min(self.link.foreign, _U32), tag.sender, tag.session, 0)))
         self.last_step = k
         self._last_out = out
-        self.link.publish(self.pub, out)
+        self._send(out)
 
 
 def main(args=None) -> int:

@@ -424,6 +424,8 @@ def analyze_runup(bag: str | Path, namespace: str | None = None, revs: int = 4, 
         if not r.counts[t_d] or not r.counts[t_s]:
             raise BagError(f"{bag}: {t_d} has {r.counts[t_d]} and {t_s} {r.counts[t_s]} messages")
         des = r.deserialize
+        # the loop types' bytes read with loop_codec when the bag defines them as it does
+        fast_d, fast_s = r.raw_decoder(t_d), r.raw_decoder(t_s)
         join, acc, first, last, seen = _Join(block), None, None, None, 0
 
         def feed():
@@ -445,15 +447,22 @@ def analyze_runup(bag: str | Path, namespace: str | None = None, revs: int = 4, 
         for topic, _, raw in r.messages([t_d, t_s]):
             seen += 1
             if topic == t_d:
-                m = des(raw, DISPLACEMENT)
-                k = int(m.step)
-                last = (k, m.header.stamp.sec * 1_000_000_000 + m.header.stamp.nanosec)
+                if fast_d is not None and raw[1] == 1:
+                    sec, ns, _, k, x, y = fast_d(raw)[:6]
+                else:
+                    m = des(raw, DISPLACEMENT)
+                    k, x, y, sec, ns = int(m.step), m.x, m.y, m.header.stamp.sec, m.header.stamp.nanosec
+                last = (k, sec * 1_000_000_000 + ns)
                 if first is None:
                     first = last
-                full = join.put(0, k, m.x, m.y)
+                full = join.put(0, k, x, y)
             else:
-                m = des(raw, SPEED)
-                full = join.put(1, int(m.step), m.omega, m.angle)
+                if fast_s is not None and raw[1] == 1:
+                    k, w, a = fast_s(raw)[3:6]
+                else:
+                    m = des(raw, SPEED)
+                    k, w, a = int(m.step), m.omega, m.angle
+                full = join.put(1, k, w, a)
             if full:
                 feed()
                 if progress is not None:

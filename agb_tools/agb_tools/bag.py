@@ -126,6 +126,34 @@ def has_step(ts, msgtype: str) -> bool:
             and n1 == "step" and t1[0] == 1 and t1[1][0] == "uint64")
 
 
+def _raw_decoder(ts, msgtype: str):
+    from rosbags.interfaces import Nodetype
+
+    from agb_common.loop_codec import LAYOUTS, codec, field_types
+    name = msgtype.rsplit("/", 1)[-1]
+    if not msgtype.startswith("agb_msgs/") or name not in LAYOUTS:
+        return None
+    try:
+        fdefs = ts.fielddefs[msgtype][1]
+        header = ts.fielddefs["std_msgs/msg/Header"][1]
+        tag = ts.fielddefs["agb_msgs/msg/LoopTag"][1]
+        stamp = ts.fielddefs["builtin_interfaces/msg/Time"][1]
+    except KeyError:
+        return None
+    base = Nodetype.BASE
+    want = [("header", (Nodetype.NAME, "std_msgs/msg/Header"))]
+    for f, ros, n in field_types(name):
+        want.append((f, (Nodetype.ARRAY, ((base, (ros, 0)), n)) if n else (base, (ros, 0))))
+    want.append(("tag", (Nodetype.NAME, "agb_msgs/msg/LoopTag")))
+    if (list(fdefs) != want
+            or list(header) != [("stamp", (Nodetype.NAME, "builtin_interfaces/msg/Time")),
+                                ("frame_id", (base, ("string", 0)))]
+            or list(stamp) != [("sec", (base, ("int32", 0))), ("nanosec", (base, ("uint32", 0)))]
+            or list(tag) != [(f, (base, ("uint64", 0))) for f in ("sender", "session", "mac")]):
+        return None
+    return codec(name).decode
+
+
 def step_of(raw: bytes) -> int:
     """The ``step`` of a little-endian CDR message laid out as ``header`` (stamp:
     int32 + uint32, frame_id: uint32 length + bytes) then ``uint64 step`` (8-byte
@@ -429,6 +457,14 @@ class BagReader:
 
     def has_step(self, topic: str) -> bool:
         return has_step(self.typestore, self.topics[topic])
+
+    def raw_decoder(self, topic: str):
+        """For a loop type (agb_common.loop_codec) whose definition in this bag is the
+        codec's layout: its ``Codec.decode`` (raw little-endian CDR -> ``(sec, nanosec,
+        frame_id, *fields, sender, session, mac)``, about 10x cheaper than decoding a
+        message object); None for any other type or definition (decode those with
+        :meth:`deserialize`). Bytes with ``raw[1] != 1`` (big-endian) need :meth:`deserialize`."""
+        return _raw_decoder(self.typestore, self.topics[topic])
 
     def deserialize(self, raw: bytes, msgtype: str):
         """A message decoded with the bag's own definition of ``msgtype``."""

@@ -53,6 +53,8 @@ RECORDED = {
 
 #: wall time the nodes may take to find each other before the run is given up
 START_TIMEOUT = 60.0
+#: the run loop hands the executor this much wall time at once [s]
+SPIN_SLICE = 0.1
 
 
 @dataclass
@@ -128,6 +130,7 @@ class _StopOnSignal:
 def run_runup(cfg: RunupConfig, progress=None) -> RunupResult:
     """Run one run-up; ``progress(fraction, text)`` is called about every 5 %."""
     import rclpy
+    from rclpy.task import Future
 
     from agb_controller.controller_node import ControllerNode
     from agb_plant_sim.params import load
@@ -209,11 +212,16 @@ def run_runup(cfg: RunupConfig, progress=None) -> RunupResult:
         ex = make_executor(ctx)
         for n in nodes:
             ex.add_node(n)
+        # the executor runs the loop in C++ until the plant is done (issue 10: no Python spin
+        # loop per message); it comes back every SPIN_SLICE s for the progress, the start
+        # timeout and a signal
+        finished = Future()
+        plant.on_done = lambda: finished.done() or finished.set_result(True)
         t0 = time.monotonic()
         next_report = 0.0
         with _StopOnSignal() as stop:
             while ctx.ok() and not plant.done and not stop.signum:
-                ex.spin_once(timeout_sec=0.05)
+                ex.spin_until_future_complete(finished, timeout_sec=SPIN_SLICE)
                 if plant.state == "waiting" and time.monotonic() - t0 > START_TIMEOUT:
                     raise RuntimeError(f"run-up did not start within {START_TIMEOUT:.0f} s: "
                                        f"the plant waits for {plant._gate_text}")

@@ -24,8 +24,12 @@ and exit status 2): ``start_rpm``, ``end_rpm``, ``rate_rpm_s``, ``dwell``,
 from __future__ import annotations
 
 import math
+import struct
 
 from rclpy.node import Node
+from rclpy.serialization import deserialize_message
+
+from agb_common.loop_codec import codec
 
 from agb_msgs.msg import BearingState, DiscDisplacement, RotorSpeed, SpeedCommand
 from agb_plant_sim.diagnostics import ERROR, WARN, Check, Diagnostics
@@ -34,6 +38,10 @@ from agb_plant_sim.params import ParamError
 from agb_plant_sim.ros_common import COMMAND_PUB, STREAM_SUB, Spec, declare_params, run_node
 
 RPM = 2 * math.pi / 60.0
+#: raw CDR of the loop topics (issue 10: agb_common/loop_codec.py)
+_DISP, _SPEED, _BEARING = codec("DiscDisplacement"), codec("RotorSpeed"), codec("BearingState")
+_QDD = struct.Struct("<Qdd")
+_STAMP = struct.Struct("<iI")
 
 #: the rig's turbine runs to 12,000 rpm (thesis sec. 2.1); 1e5 rpm leaves room for other plants
 PARAMS = [
@@ -83,10 +91,14 @@ class RunupNode(Node):
         self.max_radius = 0.0
         self._reset_profile()
         self.pub = self.create_publisher(SpeedCommand, "speed_command", COMMAND_PUB)
-        self.create_subscription(RotorSpeed, "speed", self._on_speed, STREAM_SUB)
-        self.create_subscription(DiscDisplacement, "displacement", self._on_disp, STREAM_SUB)
-        self.create_subscription(BearingState, "bearing_state", self._on_bearing, STREAM_SUB)
+        # the loop topics as raw CDR (issue 10), decoded with loop_codec and checked from the bytes
+        self.create_subscription(RotorSpeed, "speed", self._on_speed_raw, STREAM_SUB, raw=True)
+        self.create_subscription(DiscDisplacement, "displacement", self._on_disp_raw, STREAM_SUB, raw=True)
+        self.create_subscription(BearingState, "bearing_state", self._on_bearing_raw, STREAM_SUB, raw=True)
         self.link = LoopLink(self, "runup", upstream_role="plant", outputs=[(self.pub, ("plant",))])
+        self._accept_speed = self.link.cdr_input("speed", "RotorSpeed")
+        self._accept_disp = self.link.cdr_input("displacement", "DiscDisplacement")
+        self._accept_bearing = self.link.cdr_input("bearing_state", "BearingState")
         self.link.on_session = self._on_session
         self.create_timer(0.05, self._handshake)
         self.diagnostics = Diagnostics(self, "runup", self.health, DIAGNOSTICS)
@@ -137,9 +149,16 @@ class RunupNode(Node):
         return self.link.foreign
 
     def _on_disp(self, msg: DiscDisplacement) -> None:
-        if not self.link.accepts(msg, "displacement"):
+        """A displacement as a message object (the raw path does the work)."""
+        self._on_disp_raw(_DISP.from_message(msg))
+
+    def _on_disp_raw(self, raw: bytes) -> None:
+        if raw[:2] != b"\x00\x01":                # not plain little-endian CDR: through rclpy
+            raw = _DISP.from_message(deserialize_message(raw, DiscDisplacement))
+        if not self._accept_disp(raw):
             return
-        r = math.hypot(msg.x, msg.y)
+        _, x, y = _QDD.unpack_from(raw, _DISP.body_offset(raw))
+        r = math.hypot(x, y)
         self.max_radius = max(self.max_radius, r)
         if r > self.limit:
             self.touchdowns += 1
@@ -147,14 +166,22 @@ class RunupNode(Node):
                 self.diagnostics.update()
 
     def _on_bearing(self, msg: BearingState) -> None:
-        if not self.link.accepts(msg, "bearing_state"):
+        """A bearing state as a message object (the raw path does the work)."""
+        self._on_bearing_raw(_BEARING.from_message(msg))
+
+    def _on_bearing_raw(self, raw: bytes) -> None:
+        if raw[:2] != b"\x00\x01":
+            raw = _BEARING.from_message(deserialize_message(raw, BearingState))
+        if not self._accept_bearing(raw):
             return
-        self.contact_events = max(self.contact_events, int(msg.contact_events))
-        self.contact_peak = max(self.contact_peak, float(msg.contact_force_peak), float(msg.contact_force))
-        touching = bool(msg.contact) or msg.contact_events > 0
-        self.contact_samples += bool(msg.contact)
+        # sec, ns, frame, step, ex, ey, fx, fy, ratio, touchdown, contact, force, friction, peak, events, tag
+        sec, ns, _, _, _, _, _, _, _, _, contact, force, _, peak, events = _BEARING.decode(raw)[:15]
+        self.contact_events = max(self.contact_events, int(events))
+        self.contact_peak = max(self.contact_peak, float(peak), float(force))
+        touching = bool(contact) or events > 0
+        self.contact_samples += bool(contact)
         if touching and self.on_contact == "abort" and self.aborted is None:
-            t = msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
+            t = sec + 1e-9 * ns
             rpm = self._rpm
             self.aborted = (t, rpm)
             self.phase = "aborted"
@@ -165,11 +192,19 @@ class RunupNode(Node):
             self.link.announce("done")
 
     def _on_speed(self, msg: RotorSpeed) -> None:
-        if not self.link.accepts(msg, "speed"):
+        """A speed as a message object (the raw path does the work)."""
+        self._on_speed_raw(_SPEED.from_message(msg))
+
+    def _on_speed_raw(self, raw: bytes) -> None:
+        if raw[:2] != b"\x00\x01":
+            raw = _SPEED.from_message(deserialize_message(raw, RotorSpeed))
+        if not self._accept_speed(raw):
             return
-        self._t_ns = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
-        t = msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
-        rpm = self._rpm = msg.omega / RPM
+        sec, ns = _STAMP.unpack_from(raw, 4)
+        omega = _QDD.unpack_from(raw, _SPEED.body_offset(raw))[1]
+        self._t_ns = sec * 1_000_000_000 + ns
+        t = sec + 1e-9 * ns
+        rpm = self._rpm = omega / RPM
         if self.phase == "spinup" and rpm >= self.start_rpm - 1e-6:
             self.phase, self.t_phase = "dwell", t
         elif self.phase == "dwell" and t - self.t_phase >= self.dwell:

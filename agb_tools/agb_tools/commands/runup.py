@@ -173,10 +173,19 @@ def _on_rail_fraction(bag, ns: str, limit: float) -> float:
     output limit (a loop on the rail is not linear), streamed over the bag."""
     from agb_tools.bag import BagReader
     n = hit = 0
+    topic = f"{ns}/valve_command"
     with BagReader(bag) as r:
-        for _, _, m in r.decoded([f"{ns}/valve_command"]):
+        if topic not in r.topics:
+            return 0.0
+        fast = r.raw_decoder(topic)            # loop_codec: ~10x cheaper than decoding objects
+        for _, _, raw in r.messages([topic]):
+            if fast is not None and raw[1] == 1:
+                ux, uy = fast(raw)[4:6]
+            else:
+                m = r.deserialize(raw, r.topics[topic])
+                ux, uy = m.ux, m.uy
             n += 1
-            hit += max(abs(m.ux), abs(m.uy)) >= limit * (1 - 1e-9)
+            hit += max(abs(ux), abs(uy)) >= limit * (1 - 1e-9)
     return hit / n if n else 0.0
 
 
