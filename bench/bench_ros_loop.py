@@ -1,20 +1,29 @@
 """Cost of one simulated sample of the lock-stepped loop over ROS 2, against its floors.
 
-    python bench/bench_ros_loop.py [--long]
+    python bench/bench_ros_loop.py         (or: agb bench ros_loop; AGB_BENCH_FULL=1 for all figures)
+
+The default run gives issue 10's must-show figures in one command: the floors, the
+loop, the 60,000-step PID run-up with its bag, and the main job (scripts/quickstart.sh).
 
 Measured in the same run (threads pinned to 1, nodes in one process):
+  * the floors: a bare ping-pong over the same number of hops as the loop (plant ->
+    controller -> valves -> plant: 3 with ``loop.valves: node``, 2 with ``internal``)
+    with the loop's message types, QoS and executor, spun the same way
+    (spin_until_future_complete), once with message objects (rclpy converts to and from
+    CDR at every hop; the floor issue 10 was written against) and once with raw CDR bytes
+    (the loop's transport since issue 10: the stricter floor);
   * the loop: a PID run-up through the real nodes (plant, valves, controller, run-up
-    profile, recorder writing the bag), wall time per simulated step, against the
-    floor: a bare ping-pong over the same number of hops (plant -> controller ->
-    valves -> plant: 3 with ``loop.valves: node``, 2 with ``internal``) with the same
-    message types, QoS and executor, spun the same way; and the real-time factor
+    profile, recorder writing the bag; keyed, as ``agb runup``), wall time per simulated
+    step from the first step to the end, against both floors, and the real-time factor
     (simulated time / wall time at Ts = 0.2 ms; above 1 is faster than the rig);
-  * the same loop with the single-threaded executor and with the 2-DOF plant;
-  * the plant core alone (``PlantSimulation.step`` with the valves in process) for
-    fe_linear, fe_reduced and equivalent_2dof, against the 200 us sample budget.
+  * the 60,000-step PID run-up (1,000 -> 11,000 rpm, 12 s simulated), the same way;
+  * the main job: ``bash scripts/quickstart.sh`` on the set-up checkout, wall time
+    (its set-up check included, and printed on its own), against the issue's 10 s;
+  * with AGB_BENCH_FULL=1 also: the loop with the other ``loop.valves`` (the valve
+    node's hop), CPU per step by two lengths, the single-threaded executor, the 2-DOF
+    plant, and the plant core alone against the 200 us sample budget.
 Wall times are best of repeats; CPU times (``time.process_time``, all threads of the
 process) are printed too: on a shared machine they are what other load disturbs least.
-``--long`` adds the issue's 60,000-step PID run-up (12 s of simulated time).
 """
 import os
 
@@ -51,39 +60,49 @@ def core_step_s(model, n=5000):
     return (time.perf_counter() - t0) / n, (time.process_time() - c0) / n
 
 
-def loop_step_s(executor, model="fe_linear", start=1000, end=3000, rate=4000, valves=None):
-    """(wall time per step while stepping, steps, CPU time of the whole run-up incl. set-up);
-    ``valves``: ``loop.valves`` (node: 3 hops per step, internal: 2), default plant.yaml's."""
+def loop_step_s(executor, model="fe_linear", start=1000, end=3000, rate=4000, valves=None, dwell=0.02,
+                hold=0.02):
+    """(wall time per step while stepping, steps, CPU time of the whole run-up incl. set-up,
+    CPU time per step while stepping); ``valves``: ``loop.valves`` (node: 3 hops per step,
+    internal: 2), default plant.yaml's. Wall and CPU per step are measured from the plant's
+    first step to its end (the start-up handshake excluded; RunupResult.step_*_time)."""
     from agb_tools.runup import RunupConfig, run_runup
     os.environ["AGB_EXECUTOR"] = executor
     c0 = time.process_time()
     with tempfile.TemporaryDirectory() as d:
         r = run_runup(RunupConfig(mode="pid", start_rpm=start, end_rpm=end, rate_rpm_s=rate,
-                                  dwell=0.02, hold=0.02, bag=Path(d) / "b",
+                                  dwell=dwell, hold=hold, bag=Path(d) / "b",
                                   namespace=f"/bench_{executor}_{model}_{end}",
                                   plant_overrides=[f"model={model}"] + ([f"loop.valves={valves}"] if valves else [])))
     cpu = time.process_time() - c0
     os.environ["AGB_EXECUTOR"] = "events"
-    return r.wall_time / r.steps, r.steps, cpu
+    return r.step_wall_time / r.steps, r.steps, cpu, r.step_cpu_time / r.steps
 
 
 def loop_cpu_per_step(executor, model="fe_linear"):
     """CPU time (all threads of this process) per step, set-up removed: the difference of
     two run-ups of different lengths. On a shared machine CPU time is the figure the
     other load disturbs least (wall time includes waiting for a core)."""
-    _, n1, c1 = loop_step_s(executor, model, end=3000)
-    _, n2, c2 = loop_step_s(executor, model, end=5000)
+    _, n1, c1, _ = loop_step_s(executor, model, end=3000)
+    _, n2, c2, _ = loop_step_s(executor, model, end=5000)
     return (c2 - c1) / (n2 - n1)
 
 
-def pingpong_s(hops: int, executor: str, trips: int = 3000, warm: int = 200):
+def pingpong_s(hops: int, executor: str, trips: int = 3000, warm: int = 200, raw: bool = False):
     """(wall, CPU) time per round trip of a ring of ``hops`` nodes passing the loop's
     messages (DiscDisplacement -> ValveCommand [-> ValveState] -> back), each node
     answering in its subscription callback, the loop's QoS and executor, spun like
-    run_runup."""
+    run_runup (spin_until_future_complete). ``raw``: the messages as serialised bytes
+    (raw subscriptions, bytes published: the loop's transport since issue 10), else as
+    message objects (rclpy converts each to and from CDR)."""
+    import struct
+
     import rclpy
     from rclpy.node import Node
+    from rclpy.serialization import serialize_message
+    from rclpy.task import Future
 
+    from agb_common.loop_codec import codec
     from agb_msgs.msg import DiscDisplacement, ValveCommand, ValveState
     from agb_plant_sim.ros_common import STREAM_PUB, STREAM_SUB, make_executor
 
@@ -92,54 +111,82 @@ def pingpong_s(hops: int, executor: str, trips: int = 3000, warm: int = 200):
     ctx = rclpy.context.Context()
     rclpy.init(context=ctx, args=[])
     state = {"k": 0, "t": None, "t_end": None, "c": None, "c_end": None}
+    done = Future()
     nodes = []
+    step_at = struct.Struct("<Q")
     try:
         for i in range(hops):
-            nodes.append(Node(f"pp{i}", context=ctx, namespace=f"/pingpong{hops}"))
+            nodes.append(Node(f"pp{i}", context=ctx, namespace=f"/pingpong{hops}{'r' if raw else 'o'}"))
         pubs = [nd.create_publisher(types[i], f"hop{i}", STREAM_PUB) for i, nd in enumerate(nodes)]
 
         def relay(i):
             out_t, pub = types[i], pubs[i]
+            template = bytearray(serialize_message(out_t()))
+            at = codec(out_t.__name__).body_offset(template)     # the step: the first field after the header
+            at_in = codec(types[(i - 1) % hops].__name__).body_offset(template)   # empty frame_id in all
 
             def cb(msg):
-                k = msg.step
+                k = step_at.unpack_from(msg, at_in)[0] if raw else msg.step
                 if i == 0:                                  # the 'plant': one trip done
                     state["k"] = k
                     if k == warm:
                         state["t"], state["c"] = time.perf_counter(), time.process_time()
                     if k == warm + trips:
                         state["t_end"], state["c_end"] = time.perf_counter(), time.process_time()
+                        done.set_result(True)
                         return
                     k += 1
-                m = out_t()
-                m.step = k
-                pub.publish(m)
+                if raw:
+                    step_at.pack_into(template, at, k)
+                    pub.publish(bytes(template))
+                else:
+                    m = out_t()
+                    m.step = k
+                    pub.publish(m)
             return cb
 
         for i, nd in enumerate(nodes):
             prev = (i - 1) % hops
-            nd.create_subscription(types[prev], f"hop{prev}", relay(i), STREAM_SUB)
+            nd.create_subscription(types[prev], f"hop{prev}", relay(i), STREAM_SUB, raw=raw)
         ex = make_executor(ctx)
         for nd in nodes:
             ex.add_node(nd)
         t_start = time.monotonic()
-        while pubs[0].get_subscription_count() < 1 or any(p.get_subscription_count() < 1 for p in pubs):
+        while any(p.get_subscription_count() < 1 for p in pubs):
             ex.spin_once(timeout_sec=0.05)
             if time.monotonic() - t_start > 20:
                 raise RuntimeError("ping-pong peers did not match")
         first = types[0]()
         first.step = 0
         pubs[0].publish(first)
-        while state["t_end"] is None:
-            ex.spin_once(timeout_sec=0.05)
-            if time.monotonic() - t_start > 120:
-                raise RuntimeError(f"ping-pong stalled at trip {state['k']}")
+        ex.spin_until_future_complete(done, timeout_sec=120.0)
+        if state["t_end"] is None:
+            raise RuntimeError(f"ping-pong stalled at trip {state['k']}")
         return (state["t_end"] - state["t"]) / trips, (state["c_end"] - state["c"]) / trips
     finally:
         for nd in nodes:
             nd.destroy_node()
         rclpy.try_shutdown(context=ctx)
         os.environ["AGB_EXECUTOR"] = "events"
+
+
+def main_job_s() -> tuple[float, float, str]:
+    """(wall time of ``bash scripts/quickstart.sh`` on the set-up checkout [s], of its set-up
+    check alone [s], its summary): the main job as a user runs it, bags into a temporary folder."""
+    import subprocess
+    root = Path(__file__).resolve().parents[1]
+    env = dict(os.environ)
+    t0 = time.perf_counter()
+    subprocess.run(["bash", str(root / "scripts" / "setup.sh")], env=env, check=True, capture_output=True)
+    setup = time.perf_counter() - t0
+    with tempfile.TemporaryDirectory() as d:
+        env["AGB_OUT"] = d
+        t0 = time.perf_counter()
+        p = subprocess.run(["bash", str(root / "scripts" / "quickstart.sh"), "--quiet"], env=env, check=True,
+                           capture_output=True, text=True)
+        wall = time.perf_counter() - t0
+    summary = "\n".join(ln for ln in p.stdout.splitlines() if "peak" in ln and "um at" in ln)
+    return wall, setup, summary
 
 
 def rt(step_s: float) -> str:
@@ -150,55 +197,72 @@ def rt(step_s: float) -> str:
 def main():
     rep = Report("ros_loop")
     from agb_plant_sim.params import load
+    full = os.environ.get("AGB_BENCH_FULL", "") not in ("", "0")
     valves = load("plant").str("loop.valves")
     hops = 3 if valves == "node" else 2
-    print(f"load average {os.getloadavg()[0]:.2f}; loop.valves = {valves}: {hops} hops per step")
-    # interleave loop and floor so both see the same load; best of three each
-    other = "internal" if valves == "node" else "node"
-    loops, floors, loops2, floors2 = [], [], [], []
+    print(f"load average {os.getloadavg()[0]:.2f}; loop.valves = {valves}: {hops} hops per step; "
+          f"{'all figures' if full else 'the must-show figures (AGB_BENCH_FULL=1: all)'}", flush=True)
+    # interleave the loop and its floors so both see the same load; best of three each
+    loops, floors, floors_raw = [], [], []
     for _ in range(3):
-        loops.append(loop_step_s("events"))
         floors.append(pingpong_s(hops, "events"))
-        loops2.append(loop_step_s("events", valves=other))
-        floors2.append(pingpong_s(5 - hops, "events"))
-    ev, n, _ = min(loops)
-    fl = min(f[0] for f in floors)
-    fl_cpu = min(f[1] for f in floors)
-    rep.add(f"ROS loop, fe_linear, PID, bag recorded, events executor ({n} steps)", ev,
-            median=float(np.median([x[0] for x in loops])), n=3, floor=fl,
-            floor_label=f"{hops}-hop ping-pong, same executor", real_time=TS / ev)
-    rep.note(f"  -> {rt(ev)}; the floor alone would be {rt(fl)}")
-    # issue 15: the cost of the valve node's hop, against what the hop costs a bare ring
-    ev2v, n2v, _ = min(loops2)
-    fl2 = min(f[0] for f in floors2)
-    rep.add(f"ROS loop, the same with loop.valves = {other} ({5 - hops} hops, {n2v} steps)", ev2v,
-            median=float(np.median([x[0] for x in loops2])), n=3, floor=fl2,
-            floor_label=f"{5 - hops}-hop ping-pong, same executor", real_time=TS / ev2v)
-    (l3, f3), (l2, f2) = ((ev, fl), (ev2v, fl2)) if hops == 3 else ((ev2v, fl2), (ev, fl))
-    rep.note(f"  -> the valve node's hop costs {1e6 * (l3 - l2):.1f} us per step in the loop "
-             f"(3 hops {1e6 * l3:.1f} us - 2 hops {1e6 * l2:.1f} us); a bare hop costs {1e6 * (f3 - f2):.1f} us "
-             f"(3-hop ping-pong {1e6 * f3:.1f} us - 2-hop {1e6 * f2:.1f} us)")
-    cpu = min(loop_cpu_per_step("events") for _ in range(2))
-    rep.add("  the same, CPU time per step (all threads; set-up removed)", cpu, n=2, floor=fl_cpu,
-            floor_label=f"{hops}-hop ping-pong CPU time per trip")
-    st, _, _ = loop_step_s("single")
-    fs = pingpong_s(hops, "single", trips=1000)
-    rep.add("ROS loop, fe_linear, SingleThreadedExecutor", st, n=1, floor=fs[0],
-            floor_label=f"{hops}-hop ping-pong, SingleThreadedExecutor")
-    ev2, _, _ = loop_step_s("events", "equivalent_2dof")
-    rep.add("ROS loop, equivalent_2dof, events executor", ev2, n=1, floor=fl,
-            floor_label=f"{hops}-hop ping-pong, events")
-    for model, label in (("fe_linear", "144 states"), ("fe_reduced", "modal reduction"),
-                         ("equivalent_2dof", "2-DOF")):
-        t = min((core_step_s(model) for _ in range(3)), key=lambda x: x[1])
-        rep.add(f"plant core step (PlantSimulation.step), {model} ({label}) + valves", t[0], n=3,
-                floor=TS, floor_label="the 200 us sample budget", cpu_s=t[1])
-        rep.note(f"  CPU time {t[1] * 1e6:.1f} us = {t[1] / TS:.2f}x the budget")
-    if "--long" in sys.argv:
-        lg, nl, _ = loop_step_s("events", start=1000, end=11000, rate=10000 / 12.0 * 1.0)
-        rep.add(f"ROS loop, 60k-step PID run-up, fe_linear, events ({nl} steps)", lg, n=1, floor=fl,
-                floor_label=f"{hops}-hop ping-pong, events", real_time=TS / lg)
-        rep.note(f"  -> {rt(lg)}")
+        floors_raw.append(pingpong_s(hops, "events", raw=True))
+        loops.append(loop_step_s("events"))
+    fl, fl_cpu = min(f[0] for f in floors), min(f[1] for f in floors)
+    flr, flr_cpu = min(f[0] for f in floors_raw), min(f[1] for f in floors_raw)
+    rep.add(f"floor: {hops}-hop ping-pong, events executor, message objects", fl, n=3,
+            cpu_s=fl_cpu)
+    rep.add(f"floor: {hops}-hop ping-pong, events executor, raw CDR bytes", flr, n=3, cpu_s=flr_cpu)
+    ev, n, _, ev_cpu = min(loops)
+    for floor, what in ((fl, "message objects"), (flr, "raw CDR")):
+        rep.add(f"ROS loop, fe_linear, PID, bag recorded, keyed ({n} steps)", ev,
+                median=float(np.median([x[0] for x in loops])), n=3, floor=floor,
+                floor_label=f"{hops}-hop ping-pong ({what}), same executor", real_time=TS / ev)
+    rep.note(f"  -> {rt(ev)}; the floors alone would be {rt(fl)} (objects), {rt(flr)} (raw); "
+             f"CPU per step {ev_cpu * 1e6:.1f} us")
+    # issue 10's must-show: 60,000 steps through the real nodes, the bag recorded
+    lg, nl, _, lg_cpu = loop_step_s("events", start=1000, end=11000, rate=10000 / 12.0)
+    fl2 = min(fl, pingpong_s(hops, "events")[0])
+    flr2 = min(flr, pingpong_s(hops, "events", raw=True)[0])
+    rep.add(f"ROS loop, {nl}-step PID run-up 1000-11000 rpm, bag recorded, keyed", lg, n=1, floor=flr2,
+            floor_label=f"{hops}-hop ping-pong (raw CDR), same run", real_time=TS / lg, cpu_s=lg_cpu)
+    rep.add(f"  the same against the {hops}-hop ping-pong of message objects", lg, n=1, floor=fl2,
+            floor_label=f"{hops}-hop ping-pong (message objects), same run")
+    rep.add("  the same against the 200 us sample (real time = 1)", lg, n=1, floor=TS,
+            floor_label="Ts = 200 us (<= 0.4 is >= 2.5x real time)")
+    rep.note(f"  -> {rt(lg)}; CPU per step {lg_cpu * 1e6:.1f} us (all threads of the process)")
+    wall, setup, summary = main_job_s()
+    rep.add("main job: bash scripts/quickstart.sh (off, pid, lqr, pid_retuned), set up", wall, n=1,
+            floor=10.0, floor_label="issue 10's 10 s", setup_check_s=setup)
+    rep.note(f"  of which the set-up check (bash scripts/setup.sh on a set-up checkout) {setup:.2f} s")
+    rep.note(summary)
+    if full:
+        other = "internal" if valves == "node" else "node"
+        l2 = [loop_step_s("events", valves=other) for _ in range(2)]
+        f2 = min(pingpong_s(5 - hops, "events", raw=True)[0] for _ in range(2))
+        ev2v, n2v, _, _ = min(l2)
+        rep.add(f"ROS loop, the same with loop.valves = {other} ({5 - hops} hops, {n2v} steps)", ev2v, n=2,
+                floor=f2, floor_label=f"{5 - hops}-hop ping-pong (raw CDR), same executor", real_time=TS / ev2v)
+        (l3, f3), (l2_, f2_) = ((ev, flr), (ev2v, f2)) if hops == 3 else ((ev2v, f2), (ev, flr))
+        rep.note(f"  -> the valve node's hop costs {1e6 * (l3 - l2_):.1f} us per step in the loop "
+                 f"(3 hops {1e6 * l3:.1f} us - 2 hops {1e6 * l2_:.1f} us); a bare hop costs "
+                 f"{1e6 * (f3 - f2_):.1f} us (raw ping-pong)")
+        cpu = min(loop_cpu_per_step("events") for _ in range(2))
+        rep.add("ROS loop, CPU time per step (all threads; set-up removed by two lengths)", cpu, n=2,
+                floor=flr_cpu, floor_label=f"{hops}-hop ping-pong (raw) CPU time per trip")
+        st, _, _, _ = loop_step_s("single")
+        fs = pingpong_s(hops, "single", trips=1000, raw=True)
+        rep.add("ROS loop, fe_linear, SingleThreadedExecutor", st, n=1, floor=fs[0],
+                floor_label=f"{hops}-hop ping-pong (raw), SingleThreadedExecutor")
+        ev2, _, _, _ = loop_step_s("events", "equivalent_2dof")
+        rep.add("ROS loop, equivalent_2dof, events executor", ev2, n=1, floor=flr,
+                floor_label=f"{hops}-hop ping-pong (raw), events")
+        for model, label in (("fe_linear", "144 states"), ("fe_reduced", "modal reduction"),
+                             ("equivalent_2dof", "2-DOF")):
+            t = min((core_step_s(model) for _ in range(3)), key=lambda x: x[1])
+            rep.add(f"plant core step (PlantSimulation.step), {model} ({label}) + valves", t[0], n=3,
+                    floor=TS, floor_label="the 200 us sample budget", cpu_s=t[1])
+            rep.note(f"  CPU time {t[1] * 1e6:.1f} us = {t[1] / TS:.2f}x the budget")
     rep.note(f"load average at the end {os.getloadavg()[0]:.2f}")
     rep.emit()
 

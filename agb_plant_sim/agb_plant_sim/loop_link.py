@@ -60,6 +60,8 @@ KEY_ENV = "AGB_LOOP_KEY_FILE"
 __all__ = ["CallGuard", "LoopLink", "Peer", "new_id", "ROLES", "KEY_ENV", "load_loop_key"]
 
 ROLES = ("plant", "controller", "valve", "runup", "recorder")
+#: with the plant running, how long a node trusts that its outputs reach their readers [s]
+READY_RECHECK = 1.0
 
 
 def new_id() -> int:
@@ -143,6 +145,7 @@ class LoopLink:
         self.last_accept = time.monotonic()
         self.fqn = node.get_fully_qualified_name()
         self._announced = None
+        self._ready_until = 0.0            # outputs_ready: a positive answer kept until then
         self._warned: set[int] = set()
         self.tag = LoopTag(sender=self.sender, session=self.session)
         self._pub = node.create_publisher(LoopPeer, "loop_peers", STATE_PUB)
@@ -201,6 +204,7 @@ class LoopLink:
     def _join(self, session: int) -> None:
         old = self.session
         self.session = session
+        self._ready_until = 0.0
         self.tag = LoopTag(sender=self.sender, session=session)
         self.upstream = 0
         self.last_accept = time.monotonic()
@@ -239,11 +243,22 @@ class LoopLink:
         return ""
 
     def outputs_ready(self) -> str:
-        """'' when every (publisher, need) in ``self.outputs`` reaches its readers."""
+        """'' when every (publisher, need) in ``self.outputs`` reaches its readers.
+        Once the session's plant is running (its start gate, which needs every output
+        reached, has passed), a positive answer is kept for ``READY_RECHECK`` s instead
+        of asking the ROS graph on every handshake tick (each ask is a graph query of
+        a few hundred us that the nodes' timers made 20 times a second during the run)."""
+        now = time.monotonic()
+        if now < self._ready_until:
+            return ""
         for pub, need in self.outputs:
             w = self.reaches(pub, need)
             if w:
+                self._ready_until = 0.0
                 return w
+        if any(p.role == "plant" and p.state == "running" for p in self.peers_in_session()) \
+                or (self.owner and self.state == "running"):
+            self._ready_until = now + READY_RECHECK
         return ""
 
     # -- authentication ---------------------------------------------------------

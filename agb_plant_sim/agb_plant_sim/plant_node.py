@@ -192,6 +192,8 @@ class PlantNode(Node):
         self._pack_bearing = _BEARING.packer(b"gas_bearing")
         self._publish_clock = self.pub_clock.publish
         self.on_done = None                        # called once when the run reaches its duration
+        #: wall and process CPU time [s] at the first step and at the end: [wall0, cpu0, wall1, cpu1]
+        self.stepping: list | None = None
         # who may hit the disc (trigger_impact, impact): the paired run-up node, an allowed
         # caller, or with a loop key a holder of the key (loop_link.CallGuard)
         self.calls = CallGuard(self, session=lambda: self.link.session,
@@ -280,6 +282,7 @@ class PlantNode(Node):
             return
         self.get_logger().info("loop complete: stepping")
         self._clock_check = 0.0                    # ask for the clock's readers at the first step
+        self.stepping = [time.monotonic(), time.process_time(), None, None]
         self._set_state("running")
         self.link.announce("running", "")
         self._publish()
@@ -469,6 +472,8 @@ class PlantNode(Node):
                 # the run ends with the answers to the measurement of step k - 1: nothing is left
                 # unanswered, so every run of the same profile records the same messages
                 self.done = True
+                if self.stepping is not None:
+                    self.stepping[2:] = [time.monotonic(), time.process_time()]
                 self._set_state("done")
                 self.link.announce("done", "")
                 self.get_logger().info(f"duration {self.duration} s reached at step {self.sim.k}")

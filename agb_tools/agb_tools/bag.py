@@ -292,6 +292,26 @@ class BagWriter:
             return track.add(step_of(raw))
         return False
 
+    def writer(self, topic: str):
+        """:meth:`write` bound to one topic (the recorder's per-message path: the
+        topic's channel, counters and step track looked up once)."""
+        cid, track = self._conns[topic]
+        mcap_write, counts, add = self._mcap.write, self.counts, track.add if track is not None else None
+
+        def write(t_ns: int, raw: bytes) -> bool:
+            if self.closed:
+                return False
+            t_ns = int(t_ns)
+            mcap_write(cid, t_ns, raw)
+            counts[topic] += 1
+            if self.t_first is None:
+                self.t_first = t_ns
+            self.t_last = t_ns
+            if add is not None and raw[1] == 1:          # little-endian CDR
+                return add(step_of(raw))
+            return False
+        return write
+
     def flush_if_due(self) -> None:
         """Write the pending chunk if it is ``flush_interval`` old (call from a timer)."""
         if not self.closed:

@@ -169,10 +169,12 @@ class RecorderNode(Node):
         cls = message_type(msgtype)
         check = self._checker(topic, msgtype, cls)
 
+        write = writer.writer(topic)
+
         def cb(raw: bytes, topic=topic):
             if check is not None and not check(raw):
                 return
-            if writer.write(topic, stamp(), raw):
+            if write(stamp(), raw):
                 self.lost_events += 1
                 tr = writer.tracks[topic]
                 log.warning(f"{topic}: step {tr.last} follows a gap; {tr.lost} samples lost so far",

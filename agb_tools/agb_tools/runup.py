@@ -32,6 +32,7 @@ unless ``network`` is set or the variable is already set.
 """
 from __future__ import annotations
 
+import gc
 import math
 import os
 import sys
@@ -53,8 +54,8 @@ RECORDED = {
 
 #: wall time the nodes may take to find each other before the run is given up
 START_TIMEOUT = 60.0
-#: the run loop hands the executor this much wall time at once [s]
-SPIN_SLICE = 0.1
+#: progress, start timeout and signals are looked at this often during a run [s of wall time]
+PROGRESS_EVERY = 0.1
 
 
 @dataclass
@@ -97,6 +98,8 @@ class RunupResult:
     contact_events: int = 0           # sleeve contacts begun (fe_nonlinear's touchdown model; 0 for the others)
     contact_peak: float = 0.0         # [N] largest normal contact force
     aborted: tuple | None = None      # (t [s], rpm) where the run-up node aborted on contact
+    step_wall_time: float = 0.0       # [s] wall time from the first step to the end (the handshake excluded)
+    step_cpu_time: float = 0.0        # [s] CPU time of this process (all threads) over the same stretch
 
 
 class _StopOnSignal:
@@ -130,6 +133,8 @@ class _StopOnSignal:
 def run_runup(cfg: RunupConfig, progress=None) -> RunupResult:
     """Run one run-up; ``progress(fraction, text)`` is called about every 5 %."""
     import rclpy
+    from rclpy.clock import Clock as RosClock
+    from rclpy.clock import ClockType
     from rclpy.task import Future
 
     from agb_controller.controller_node import ControllerNode
@@ -213,24 +218,45 @@ def run_runup(cfg: RunupConfig, progress=None) -> RunupResult:
         for n in nodes:
             ex.add_node(n)
         # the executor runs the loop in C++ until the plant is done (issue 10: no Python spin
-        # loop per message); it comes back every SPIN_SLICE s for the progress, the start
-        # timeout and a signal
+        # loop per message). This rclpy's EventsExecutor (7.1.6) does not come back from
+        # spin_until_future_complete at its timeout while events keep coming, so a wall timer
+        # of the plant node does the progress, the start timeout and a signal, and ends the
+        # spin by completing the future
         finished = Future()
         plant.on_done = lambda: finished.done() or finished.set_result(True)
         t0 = time.monotonic()
-        next_report = 0.0
+        report = {"next": 0.0, "late": False}
+
         with _StopOnSignal() as stop:
-            while ctx.ok() and not plant.done and not stop.signum:
-                ex.spin_until_future_complete(finished, timeout_sec=SPIN_SLICE)
+            def tick() -> None:
+                if stop.signum or not ctx.ok():
+                    finished.done() or finished.set_result(False)
+                    return
                 if plant.state == "waiting" and time.monotonic() - t0 > START_TIMEOUT:
-                    raise RuntimeError(f"run-up did not start within {START_TIMEOUT:.0f} s: "
-                                       f"the plant waits for {plant._gate_text}")
+                    report["late"] = True
+                    finished.done() or finished.set_result(False)
+                    return
                 frac = plant.sim.k * plant.dt / duration
-                if progress is not None and frac >= next_report:
+                if progress is not None and frac >= report["next"]:
                     progress(min(frac, 1.0), f"{cfg.mode}: t = {plant.sim.k * plant.dt:6.3f} s, "
                              f"{plant.sim.omega * 60 / (2 * math.pi):7.0f} rpm, "
                              f"max |r| = {runup.max_radius * 1e6:6.1f} um")
-                    next_report += 0.05
+                    report["next"] += 0.05
+            timer = plant.create_timer(PROGRESS_EVERY, tick, clock=RosClock(clock_type=ClockType.STEADY_TIME))
+            tick()
+            # what the set-up built stays: the collector skips it during the run (gc.freeze)
+            gc.freeze()
+            while not finished.done():          # (without a timeout this rclpy's spin runs no timer)
+                ex.spin_until_future_complete(finished, timeout_sec=3600.0)
+            plant.destroy_timer(timer)
+            gc.unfreeze()
+            if report["late"]:
+                raise RuntimeError(f"run-up did not start within {START_TIMEOUT:.0f} s: "
+                                   f"the plant waits for {plant._gate_text}")
+            if plant.done and progress is not None and report["next"] <= 1.0:
+                progress(1.0, f"{cfg.mode}: t = {plant.sim.k * plant.dt:6.3f} s, "
+                         f"{plant.sim.omega * 60 / (2 * math.pi):7.0f} rpm, "
+                         f"max |r| = {runup.max_radius * 1e6:6.1f} um")
             wall = time.monotonic() - t0
             _drain(ex, recorder, stop)
         if stop.signum:
@@ -246,7 +272,7 @@ def run_runup(cfg: RunupConfig, progress=None) -> RunupResult:
                                         for k in ("pairing", "signature", "replay")},
                            live=None if live is None else {"url": server.url, "sent": dict(live.sent)},
                            contact_events=runup.contact_events, contact_peak=runup.contact_peak,
-                           aborted=runup.aborted)
+                           aborted=runup.aborted, **_stepping_times(plant))
     finally:
         _remove_key(keydir)
         for n in reversed(nodes):       # recorder first: the bag is closed on every path
@@ -254,6 +280,13 @@ def run_runup(cfg: RunupConfig, progress=None) -> RunupResult:
         if server is not None:
             server.stop()
         rclpy.try_shutdown(context=ctx)
+
+
+def _stepping_times(plant) -> dict:
+    st = plant.stepping
+    if st is None or st[2] is None:
+        return {}
+    return {"step_wall_time": st[2] - st[0], "step_cpu_time": st[3] - st[1]}
 
 
 def _remove_key(keydir):
