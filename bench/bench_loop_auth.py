@@ -3,7 +3,7 @@
     python bench/bench_loop_auth.py [--no-runup]
 
 Measured in the same run (threads pinned to 1), BEFORE (agb_plant_sim/loop_auth.py as first
-landed, commit db3bde9, read from the git history) and AFTER (the installed agb_plant_sim.loop_auth),
+landed, commit db3bde9, read from the git history) and AFTER (the installed agb_common.loop_auth),
 the two checked to give the same MACs first:
   * per message: sign (canonical payload + keyed BLAKE2b-64) and verify from the
     message object, for each hot type; the recorder's check from the CDR bytes;
@@ -89,7 +89,7 @@ def in_context() -> tuple[dict, float, int]:
     """Keyed PID run-up with LoopAuth.sign/check/verify, the recorder's byte checks
     (cdr_checker's functions) and ReplayGuard.fresh timed:
     ({name: (calls, total s)}, main-thread CPU s of the run, steps)."""
-    from agb_plant_sim import loop_auth
+    from agb_common import loop_auth
     from agb_tools.runup import RunupConfig, run_runup
     acc: dict = {}
     saved = []
@@ -228,7 +228,7 @@ def main():
     global KEY
     before = load_first_landed()
 
-    from agb_plant_sim import loop_auth as after
+    from agb_common import loop_auth as after
     KEY = after.new_key()
     topic = "/agb/displacement"
     rep = Report("loop_auth")

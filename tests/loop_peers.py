@@ -1,5 +1,5 @@
 """Stand-ins for the peers of a node under test: test nodes that take part in
-the start-up handshake (agb_plant_sim/loop_link.py) with a real LoopLink, so a
+the start-up handshake (agb_common/loop_link.py) with a real LoopLink, so a
 node accepts their messages exactly as it accepts its real peers'.
 
     plant = FakePeer(ctx, "plant", session=new_id())          # owns a session
@@ -10,7 +10,7 @@ from __future__ import annotations
 
 from rclpy.node import Node
 
-from agb_plant_sim.loop_link import LoopLink, new_id
+from agb_common.loop_link import LoopLink, new_id
 from agb_plant_sim.ros_common import STREAM_PUB, STREAM_SUB
 
 __all__ = ["FakePeer", "new_id", "wait_paired"]

@@ -1,4 +1,4 @@
-"""Node health on /diagnostics (agb_plant_sim/diagnostics.py): the shared
+"""Node health on /diagnostics (agb_common/diagnostics.py): the shared
 mapping from counters and states to OK/WARN/ERROR, and the levels a
 subscriber sees from the nodes before and after a fault."""
 from __future__ import annotations
@@ -7,7 +7,7 @@ import math
 
 import pytest
 
-from agb_plant_sim.diagnostics import ERROR, OK, WARN, Check, assess
+from agb_common.diagnostics import ERROR, OK, WARN, Check, assess
 
 CHECKS = [Check("rejected", WARN, "rejected inputs"), Check("tripped", ERROR, "watchdog tripped", kind="state")]
 

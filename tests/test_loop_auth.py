@@ -11,7 +11,7 @@ import stat
 import numpy as np
 import pytest
 
-from agb_plant_sim.loop_auth import (HOT, KeyError_, LoopAuth, ReplayGuard, new_key, order_from_cdr, order_of, payload,
+from agb_common.loop_auth import (HOT, KeyError_, LoopAuth, ReplayGuard, new_key, order_from_cdr, order_of, payload,
                                      payload_from_cdr, read_key, write_key)
 
 

@@ -186,7 +186,7 @@ def test_keyed_set_mode_serves_only_fresh_requests_signed_with_the_runs_key(tmp_
 
     from agb_controller.controller_node import ControllerNode
     from agb_msgs.srv import SetControllerMode
-    from agb_plant_sim.loop_auth import LoopAuth, new_key, sign_request, write_key
+    from agb_common.loop_auth import LoopAuth, new_key, sign_request, write_key
     key = write_key(tmp_path / "loop.key")
     ctrl = ControllerNode(context=ros_context, namespace="/keyed", parameter_overrides=[
         Parameter("loop_key_file", value=str(tmp_path / "loop.key"))])
@@ -278,8 +278,8 @@ def test_keyed_link_refuses_to_check_a_bare_tag(tmp_path, ros_context):
     from rclpy.parameter import Parameter
 
     from agb_msgs.msg import DiscDisplacement
-    from agb_plant_sim.loop_auth import write_key
-    from agb_plant_sim.loop_link import LoopLink
+    from agb_common.loop_auth import write_key
+    from agb_common.loop_link import LoopLink
     write_key(tmp_path / "k")
     node = Node("bare", context=ros_context, parameter_overrides=[
         Parameter("loop_key_file", value=str(tmp_path / "k"))])

@@ -92,6 +92,22 @@ def test_old_ros_common_path_still_works() -> None:
     assert old._one_line is ros_common._one_line                 # module __getattr__ forwards the rest
 
 
+@pytest.mark.ros
+def test_old_loop_paths_still_work() -> None:
+    """loop_link, loop_auth, diagnostics moved to agb_common (issue 13): same objects at the old paths."""
+    from agb_common import diagnostics, loop_auth, loop_link
+    from agb_plant_sim import diagnostics as old_diag
+    from agb_plant_sim import loop_auth as old_auth
+    from agb_plant_sim import loop_link as old_link
+
+    assert old_link.LoopLink is loop_link.LoopLink and old_link.CallGuard is loop_link.CallGuard
+    assert old_link._fqn is loop_link._fqn                       # module __getattr__ forwards the privates
+    assert old_auth.LoopAuth is loop_auth.LoopAuth and old_auth.sign_request is loop_auth.sign_request
+    assert old_auth._HEAD is loop_auth._HEAD
+    assert old_diag.Diagnostics is diagnostics.Diagnostics and old_diag.WARN == diagnostics.WARN
+    assert old_diag._text is diagnostics._text
+
+
 def test_import_graph_script_runs() -> None:
     r = subprocess.run([sys.executable, str(ROOT / "scripts" / "import_graph.py")], capture_output=True,
                        text=True, timeout=60)

@@ -8,7 +8,14 @@
   discretisation of the sampled models;
 * :mod:`agb_common.qos` — the QoS profiles of every agb topic (needs rclpy);
 * :mod:`agb_common.ros_common` — node helpers: typed ROS parameters,
-  ``run_node``, executors, stamps (needs rclpy).
+  ``run_node``, executors, stamps (needs rclpy);
+* :mod:`agb_common.loop_link` — the loop's start-up handshake, pairing and
+  guarded services (needs rclpy and agb_msgs);
+* :mod:`agb_common.loop_auth` — the per-run loop key and the MACs of the loop's
+  messages (pure Python);
+* :mod:`agb_common.diagnostics` — counters and states to OK/WARN/ERROR on
+  ``/diagnostics`` (diagnostic_msgs imported when publishing).
 
-The first two are pure Python/numpy/scipy; the cores import only those.
+params, discretize, loop_auth and diagnostics' assessment are pure
+Python/numpy/scipy; the cores import only those.
 """

@@ -43,8 +43,8 @@ from rclpy.node import Node
 from agb_controller.pid import MODES, build_controller
 from agb_msgs.msg import ControllerStatus, DiscDisplacement, PlantStatus, RotorSpeed, ValveCommand
 from agb_msgs.srv import SetControllerMode
-from agb_plant_sim.diagnostics import ERROR, WARN, Check, Diagnostics
-from agb_plant_sim.loop_link import CallGuard, LoopLink
+from agb_common.diagnostics import ERROR, WARN, Check, Diagnostics
+from agb_common.loop_link import CallGuard, LoopLink
 from agb_plant_sim.ros_common import (STATE_PUB, STATE_SUB, STREAM_PUB, STREAM_SUB, Spec, declare_params,
                                       load_node_params, run_node)
 

@@ -63,7 +63,7 @@ from agb_msgs.srv import RunIdentification
 from agb_identification.config import IdentificationConfig
 from agb_identification.grey_box import IdentificationError
 from agb_identification.pipeline import identify_stream
-from agb_plant_sim.diagnostics import ERROR, WARN, Check, Diagnostics
+from agb_common.diagnostics import ERROR, WARN, Check, Diagnostics
 from agb_plant_sim.ros_common import STREAM_DEPTH, STREAM_SUB, load_node_params, run_node, stamp
 
 #: The reader profile of per-step data (ros_common.py: reliable, keep-all; the plant's
@@ -92,7 +92,7 @@ def _session(msg) -> int:
     return int(getattr(tag, "session", 0) or 0)
 
 
-#: the identifier's health on /diagnostics (agb_plant_sim/diagnostics.py)
+#: the identifier's health on /diagnostics (agb_common/diagnostics.py)
 DIAGNOSTICS = [
     Check("rejected_non_physical", WARN, "rejected non-physical samples"),
     Check("rejected_step", WARN, "rejected samples with an impossible step"),
@@ -136,7 +136,7 @@ class IdentifierNode(Node):
                                                          RECORD_QOS)
         self.create_service(RunIdentification, "run_identification", self._on_run)
         # run_identification: an allowed caller, or with a loop key a key holder (README threat model)
-        from agb_plant_sim.loop_link import CallGuard
+        from agb_common.loop_link import CallGuard
         self.calls = CallGuard(self, session=lambda: self.session or 0)
         self.diagnostics = Diagnostics(self, "identifier", self.health, DIAGNOSTICS)
 

@@ -66,8 +66,8 @@ from rosgraph_msgs.msg import Clock
 from agb_msgs.msg import (BearingState, DiscDisplacement, ImpactForce, PlantStatus, RotorSpeed, SpeedCommand,
                           ValveCommand, ValveState)
 from agb_msgs.srv import TriggerImpact
-from agb_plant_sim.diagnostics import ERROR, WARN, Check, Diagnostics
-from agb_plant_sim.loop_link import ROLES, CallGuard, LoopLink, new_id
+from agb_common.diagnostics import ERROR, WARN, Check, Diagnostics
+from agb_common.loop_link import ROLES, CallGuard, LoopLink, new_id
 from agb_plant_sim.plant import PlantSimulation, valve_params
 from agb_plant_sim.ros_common import (COMMAND_SUB, EVENT_PUB, EVENT_SUB, STATE_PUB, STREAM_PUB, STREAM_SUB, Spec,
                                       declare_params, load_node_params, run_node, stamp)

@@ -33,8 +33,8 @@ from __future__ import annotations
 from rclpy.node import Node
 
 from agb_msgs.msg import ValveCommand, ValveState
-from agb_plant_sim.diagnostics import WARN, Check, Diagnostics
-from agb_plant_sim.loop_link import LoopLink
+from agb_common.diagnostics import WARN, Check, Diagnostics
+from agb_common.loop_link import LoopLink
 from agb_plant_sim.piezo_valve import build_valves
 from agb_plant_sim.ros_common import STREAM_PUB, STREAM_SUB, load_node_params, run_node
 

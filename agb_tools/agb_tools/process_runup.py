@@ -130,7 +130,7 @@ def run_in_processes(cfg: RunupConfig, order: list[str] | None = None,
     if getattr(cfg, "authenticate", False):
         import tempfile
 
-        from agb_plant_sim.loop_auth import write_key
+        from agb_common.loop_auth import write_key
         keydir = tempfile.mkdtemp(prefix="agb-loop-key-")          # mode 0700
         write_key(Path(keydir) / "loop.key")
     cmds = node_commands(cfg, str(Path(keydir) / "loop.key") if keydir else None)

@@ -14,7 +14,7 @@ Loss detection: every agb message with a ``step`` field is checked against
 the previous step of its topic (:class:`agb_tools.bag.StepTrack`). A gap is
 logged (throttled), counted, published on ``/diagnostics``
 (``diagnostic_msgs/DiagnosticArray``, status ``recorder``: received and lost
-per topic; WARN while samples are being lost, agb_plant_sim/diagnostics.py) and written into the bag's ``metadata.yaml`` (``custom_data``
+per topic; WARN while samples are being lost, agb_common/diagnostics.py) and written into the bag's ``metadata.yaml`` (``custom_data``
 ``agb.loop_checks``), where ``agb bag info`` shows it.
 
 Authentication (loop_link.py, loop_auth.py): with a loop key (ROS parameter
@@ -32,7 +32,7 @@ import time
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 
-from agb_plant_sim.diagnostics import WARN, Check, Diagnostics
+from agb_common.diagnostics import WARN, Check, Diagnostics
 from agb_plant_sim.params import ParamError
 from agb_plant_sim.ros_common import STREAM_SUB, Spec, declare_params, message_type, run_node
 from agb_tools.bag import BagError, BagWriter
@@ -93,9 +93,9 @@ class RecorderNode(Node):
         self.lost_events = 0
         self.rejected: dict[str, int] = {}
         self._subs = {}
-        # start-up handshake (agb_plant_sim/loop_link.py): ready once every wanted
+        # start-up handshake (agb_common/loop_link.py): ready once every wanted
         # topic is subscribed, so a plant that waits for the recorder loses no step
-        from agb_plant_sim.loop_link import LoopLink
+        from agb_common.loop_link import LoopLink
         self.link = LoopLink(self, "recorder", upstream_role="plant")
         for topic, msgtype in (types or {}).items():
             self._subscribe(self.resolve_topic_name(topic), msgtype)
@@ -190,7 +190,7 @@ class RecorderNode(Node):
             return None
         from rclpy.serialization import deserialize_message
 
-        from agb_plant_sim.loop_auth import order_of, tag_from_cdr
+        from agb_common.loop_auth import order_of, tag_from_cdr
         auth, guard, typename = link.auth, link.guard, msgtype.split("/")[-1]
         self.rejected.setdefault(topic, 0)
         fast = auth.cdr_checker(topic, typename)     # hot types: MAC, tag and step from the bytes, one pass

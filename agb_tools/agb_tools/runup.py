@@ -162,7 +162,7 @@ def run_runup(cfg: RunupConfig, progress=None) -> RunupResult:
         if cfg.authenticate:
             import tempfile
 
-            from agb_plant_sim.loop_auth import write_key
+            from agb_common.loop_auth import write_key
             keydir = tempfile.mkdtemp(prefix="agb-loop-key-")      # mode 0700
             write_key(Path(keydir) / "loop.key")
             auth = [P("loop_key_file", value=str(Path(keydir) / "loop.key"))]

@@ -28,8 +28,8 @@ import math
 from rclpy.node import Node
 
 from agb_msgs.msg import BearingState, DiscDisplacement, RotorSpeed, SpeedCommand
-from agb_plant_sim.diagnostics import ERROR, WARN, Check, Diagnostics
-from agb_plant_sim.loop_link import LoopLink
+from agb_common.diagnostics import ERROR, WARN, Check, Diagnostics
+from agb_common.loop_link import LoopLink
 from agb_plant_sim.params import ParamError
 from agb_plant_sim.ros_common import COMMAND_PUB, STREAM_SUB, Spec, declare_params, run_node
 

@@ -145,7 +145,7 @@ def test_recorder_counts_and_reports_missed_samples(tmp_path, executor, ros_cont
         pub.publish(DiscDisplacement(step=k))
     assert executor.spin_until(lambda: rec.writer.counts["/d"] == len(sent))
     assert rec.status()["/d"] == {"received": len(sent), "lost": 75}
-    def lost_reported():   # WARN with the count (agb_plant_sim/diagnostics.py)
+    def lost_reported():   # WARN with the count (agb_common/diagnostics.py)
         return any(s.level[0] == 1 and {kv.key: kv.value for kv in s.values}.get("lost") == "75"
                    for d in diags for s in d.status)
     assert executor.spin_until(lost_reported, 10)

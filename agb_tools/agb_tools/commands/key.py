@@ -22,7 +22,7 @@ def register(sub, common):
 
 
 def new(args) -> Result:
-    from agb_plant_sim.loop_auth import KeyError_, write_key
+    from agb_common.loop_auth import KeyError_, write_key
     try:
         write_key(args.path)
     except FileExistsError:
