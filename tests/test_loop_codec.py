@@ -99,7 +99,7 @@ def test_valve_state_arrays_pack_as_numpy_bytes():
 
 
 def test_layouts_are_the_loop_auth_packings():
-    from agb_plant_sim.loop_auth import HOT
+    from agb_common.loop_auth import HOT
     for name, layout in HOT.items():
         assert LAYOUTS[name] == layout
 
@@ -122,7 +122,7 @@ def test_bad_bytes_are_a_clear_error():
 def test_mac_signed_from_the_bytes_is_the_mac_of_the_message(name):
     """LoopAuth.cdr_signer (the raw loop) gives the MAC LoopAuth.sign gives the same
     message object, and both check paths (object, bytes) accept it; a changed byte fails."""
-    from agb_plant_sim.loop_auth import LoopAuth, new_key
+    from agb_common.loop_auth import LoopAuth, new_key
     key = new_key()
     signer, obj, chk = LoopAuth(key, memo=False), LoopAuth(key, memo=False), LoopAuth(key, memo=False)
     rng = random.Random(7)

@@ -32,8 +32,8 @@ from rclpy.serialization import deserialize_message
 from agb_common.loop_codec import codec
 
 from agb_msgs.msg import BearingState, DiscDisplacement, RotorSpeed, SpeedCommand
-from agb_plant_sim.diagnostics import ERROR, WARN, Check, Diagnostics
-from agb_plant_sim.loop_link import LoopLink
+from agb_common.diagnostics import ERROR, WARN, Check, Diagnostics
+from agb_common.loop_link import LoopLink
 from agb_plant_sim.params import ParamError
 from agb_plant_sim.ros_common import COMMAND_PUB, STREAM_SUB, Spec, declare_params, run_node
 
