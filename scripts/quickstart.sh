@@ -9,4 +9,6 @@ bash "$ROOT/scripts/setup.sh"
 export OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1
 export HOME="${HOME:-$ROOT/.build}" ROS_LOG_DIR="${ROS_LOG_DIR:-$ROOT/out/ros_logs}"
 cd "$ROOT"
-exec "$ROOT/.venv/bin/agb" runup --modes off,pid,lqr,pid_retuned --out "${AGB_OUT:-out}" "$@"
+# --jobs auto: the four run-ups one per core at a time, each in its own process (same bags as
+# one after the other; agb_tools/commands/runup.py)
+exec "$ROOT/.venv/bin/agb" runup --modes off,pid,lqr,pid_retuned --jobs auto --out "${AGB_OUT:-out}" "$@"

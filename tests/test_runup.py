@@ -168,3 +168,6 @@ def test_interrupted_runup_leaves_a_complete_bag(tmp_path):
     msgs = read_bag(tmp_path / "bags" / "runup_off")["/agb/displacement"]
     steps = [m.step for _, m in msgs]
     assert len(steps) > 100 and steps == list(range(steps[0], steps[0] + len(steps)))
+    # and it stopped when asked, not at the end of the profile (13,562 steps; the run loop
+    # notices a signal within its 0.1 s progress tick)
+    assert steps[-1] < 13_561, f"the run-up went on to its end after Ctrl-C ({steps[-1]} steps)"

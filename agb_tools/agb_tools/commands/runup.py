@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import math
+import os
 
 from agb_common.params import load
 from agb_tools.cli import Result, UserError
@@ -37,14 +38,16 @@ def register(sub, common):
     p.add_argument("--on-contact", dest="on_contact", choices=("continue", "abort"), default="continue",
                    help="sleeve contact (model fe_nonlinear): continue the run-up (default) or abort it "
                         "(the run-up node commands the speed to 0)")
+    p.add_argument("--jobs", default="1", metavar="N",
+                   help="run the modes' run-ups in N worker processes at once (auto: one per core); each "
+                        "worker's nodes discover nobody outside it (ROS_AUTOMATIC_DISCOVERY_RANGE=OFF), so "
+                        "not with --network or --live; default 1 (in this process)")
     p.add_argument("--quiet", action="store_true", help="no progress lines")
     p.set_defaults(func=run)
 
 
 def run(args) -> Result:
-    from agb_tools.analysis import analyze_runup
-    from agb_tools.figures import runup_envelope_figure, waterfall_figure
-    from agb_tools.runup import RunupConfig, print_progress, run_runup
+    from agb_tools.figures import runup_envelope_figure
 
     modes = [m.strip() for m in args.modes.split(",") if m.strip()]
     from agb_controller.pid import MODES
@@ -57,6 +60,9 @@ def run(args) -> Result:
     if args.end_rpm <= args.start_rpm or args.rate <= 0:
         raise UserError("need --to > --from and --rate > 0")
     ns = _namespace(args.namespace)
+    if _jobs(args.jobs, len(modes)) > 1 and (args.network or args.live):
+        raise UserError("--jobs runs each run-up isolated in its own process (no discovery outside it): "
+                        "not with --network or --live")
     if args.live:
         if not 0 <= args.live_port <= 65535:
             raise UserError(f"--live-port must be 0..65535, got {args.live_port}")
@@ -76,55 +82,21 @@ def run(args) -> Result:
     curves, runs, lines, figs, tracks = {}, {}, [], [], {}
     has_contact = plant.str("model") == "fe_nonlinear"          # the plant with a touchdown model
     if has_contact:
-        import numpy as np
         from agb_plant_sim.fe_nonlinear_plant import film_bearing_params
         clearance = film_bearing_params(plant.section("fe_nonlinear")).float("bearing.clearance")
-    for mode in modes:
-        bag = args.out / "bags" / f"runup_{mode}"
-        res = run_runup(RunupConfig(mode=mode, start_rpm=args.start_rpm, end_rpm=args.end_rpm,
-                                    rate_rpm_s=args.rate, bag=bag, plant_overrides=args.overrides,
-                                    controller_overrides=args.controller_overrides, namespace=ns,
-                                    network=args.network, authenticate=args.authenticate,
-                                    live_port=args.live_port if args.live else None,
-                                    live_wait=args.live_wait, on_contact=args.on_contact),
-                        progress=None if args.quiet or args.json else print_progress)
-        # post-run analysis streamed over the bag (bounded memory; `agb analyze --bag` is the same)
-        an = analyze_runup(bag, namespace=ns, wf_window=0.1)
-        env, sync, wf, summ = an.envelope, an.sync, an.waterfall, an.summary()
-        curves[mode] = {"envelope": env, "sync": sync}
-        figs.append(waterfall_figure(wf, args.out / f"waterfall_{mode}.png",
-                                     f"Waterfall, vertical disc displacement, controller {mode}"))
-        share_1x = summ["waterfall_1x_energy_share"]
-        i = int(env["peak"].argmax())
-        at7k = summ["sync_1x_at_7000rpm_m"]
-        on_rail = _on_rail_fraction(bag, ns, ulim)
-        runs[mode] = {"bag": str(bag), "steps": res.steps, "sim_time_s": res.sim_time,
-                      "wall_time_s": res.wall_time, "peak_radial_m": float(env["peak"][i]),
-                      "peak_rpm": float(env["rpm"][i]), "touchdown_samples": res.touchdown_samples,
-                      "sync_1x_at_7000rpm_m": at7k, "missed_commands": res.missed_commands,
-                      "waterfall_1x_energy_share": share_1x, "live_max_radius_m": res.max_radius,
-                      "bag_samples": an.samples, "bag_step_gaps": an.join_gaps, "valves": res.valves,
-                      "foreign_messages": res.foreign_messages, "command_on_rail_fraction": on_rail,
-                      "authenticated": res.authenticated, "live": res.live,
-                      "contact_events": res.contact_events, "contact_peak_n": res.contact_peak,
-                      "aborted_on_contact": res.aborted}
+    job = {"args": args, "ns": ns, "ulim": ulim, "has_contact": has_contact,
+           "clearance": clearance if has_contact else None}
+    jobs = _jobs(args.jobs, len(modes))
+    if jobs > 1:
+        done = _parallel(job, modes, jobs)
+    else:
+        done = [_one_mode(job, m) for m in modes]
+    for mode, one in zip(modes, done):
+        curves[mode], runs[mode] = one["curves"], one["run"]
+        figs.append(one["figure"])
+        lines.extend(one["lines"])
         if has_contact:
-            td = _journal_track(bag, ns)
-            td["events"] = res.contact_events
-            tracks[mode] = td
-            runs[mode]["journal_max_eccentricity_ratio"] = float(np.max(np.hypot(td["ex"], td["ey"]), initial=0.0)
-                                                                 / clearance)
-        lines.append(f"{mode:>4}: peak {env['peak'][i] * 1e6:7.2f} um at {env['rpm'][i]:6.0f} rpm, "
-                     f"1X at 7000 rpm {at7k * 1e6 if at7k is not None else float('nan'):6.2f} um, "
-                     f"touchdown samples {res.touchdown_samples}, 1X share {share_1x * 100:.0f} %, "
-                     f"commands on the +-{ulim:g} V rail {on_rail * 100:.0f} % of the steps, "
-                     f"{res.steps} steps in {res.wall_time:.1f} s wall -> {bag}")
-        if has_contact:
-            lines.append(f"{'':>4}  sleeve contact: {res.contact_events} events, peak contact force "
-                         f"{res.contact_peak:.1f} N, largest journal eccentricity "
-                         f"{runs[mode]['journal_max_eccentricity_ratio']:.3f} of the clearance"
-                         + (f"; run-up ABORTED at {res.aborted[1]:.0f} rpm (t = {res.aborted[0]:.3f} s)"
-                            if res.aborted else ""))
+            tracks[mode] = one["track"]
     fig = runup_envelope_figure(curves, limit, args.out / "runup_envelope.png",
                                 f"Run-up {args.start_rpm:.0f}-{args.end_rpm:.0f} rpm at {args.rate:.0f} rpm/s "
                                 f"(plant model: {plant.str('model')})")
@@ -151,6 +123,111 @@ def run(args) -> Result:
                 r["peak_ratio_to_off"] = r["peak_radial_m"] / runs["off"]["peak_radial_m"]
                 lines.append(f"{m}: run-up peak {r['peak_ratio_to_off']:.2f} x the uncontrolled one")
     return Result(data, "\n".join(lines), [fig] + figs)
+
+
+def _one_mode(job: dict, mode: str) -> dict:
+    """One mode's run-up, its analysis, waterfall and summary lines (in this process)."""
+    from agb_tools.analysis import analyze_runup
+    from agb_tools.figures import waterfall_figure
+    from agb_tools.runup import RunupConfig, print_progress, run_runup
+    args, ns, ulim, has_contact, clearance = (job["args"], job["ns"], job["ulim"], job["has_contact"],
+                                               job["clearance"])
+    import numpy as np
+    bag = args.out / "bags" / f"runup_{mode}"
+    res = run_runup(RunupConfig(mode=mode, start_rpm=args.start_rpm, end_rpm=args.end_rpm,
+                                rate_rpm_s=args.rate, bag=bag, plant_overrides=args.overrides,
+                                controller_overrides=args.controller_overrides, namespace=ns,
+                                network=args.network, authenticate=args.authenticate,
+                                live_port=args.live_port if args.live else None,
+                                live_wait=args.live_wait, on_contact=args.on_contact),
+                    progress=None if args.quiet or args.json else print_progress)
+    # post-run analysis streamed over the bag (bounded memory; `agb analyze --bag` is the same)
+    an = analyze_runup(bag, namespace=ns, wf_window=0.1)
+    env, sync, wf, summ = an.envelope, an.sync, an.waterfall, an.summary()
+    figure = waterfall_figure(wf, args.out / f"waterfall_{mode}.png",
+                              f"Waterfall, vertical disc displacement, controller {mode}")
+    share_1x = summ["waterfall_1x_energy_share"]
+    i = int(env["peak"].argmax())
+    at7k = summ["sync_1x_at_7000rpm_m"]
+    on_rail = _on_rail_fraction(bag, ns, ulim)
+    run = {"bag": str(bag), "steps": res.steps, "sim_time_s": res.sim_time,
+           "wall_time_s": res.wall_time, "peak_radial_m": float(env["peak"][i]),
+           "peak_rpm": float(env["rpm"][i]), "touchdown_samples": res.touchdown_samples,
+           "sync_1x_at_7000rpm_m": at7k, "missed_commands": res.missed_commands,
+           "waterfall_1x_energy_share": share_1x, "live_max_radius_m": res.max_radius,
+           "bag_samples": an.samples, "bag_step_gaps": an.join_gaps, "valves": res.valves,
+           "foreign_messages": res.foreign_messages, "command_on_rail_fraction": on_rail,
+           "authenticated": res.authenticated, "live": res.live,
+           "contact_events": res.contact_events, "contact_peak_n": res.contact_peak,
+           "aborted_on_contact": res.aborted}
+    out = {"curves": {"envelope": env, "sync": sync}, "run": run, "figure": figure, "lines": []}
+    if has_contact:
+        td = _journal_track(bag, ns)
+        td["events"] = res.contact_events
+        out["track"] = td
+        run["journal_max_eccentricity_ratio"] = float(np.max(np.hypot(td["ex"], td["ey"]), initial=0.0)
+                                                      / clearance)
+    lines = out["lines"]
+    lines.append(f"{mode:>4}: peak {env['peak'][i] * 1e6:7.2f} um at {env['rpm'][i]:6.0f} rpm, "
+                 f"1X at 7000 rpm {at7k * 1e6 if at7k is not None else float('nan'):6.2f} um, "
+                 f"touchdown samples {res.touchdown_samples}, 1X share {share_1x * 100:.0f} %, "
+                 f"commands on the +-{ulim:g} V rail {on_rail * 100:.0f} % of the steps, "
+                 f"{res.steps} steps in {res.wall_time:.1f} s wall -> {bag}")
+    if has_contact:
+        lines.append(f"{'':>4}  sleeve contact: {res.contact_events} events, peak contact force "
+                     f"{res.contact_peak:.1f} N, largest journal eccentricity "
+                     f"{run['journal_max_eccentricity_ratio']:.3f} of the clearance"
+                     + (f"; run-up ABORTED at {res.aborted[1]:.0f} rpm (t = {res.aborted[0]:.3f} s)"
+                        if res.aborted else ""))
+    return out
+
+
+def _jobs(arg: str, n_modes: int) -> int:
+    """``--jobs``: a positive number, or ``auto`` (one per core, at most one per mode)."""
+    if arg == "auto":
+        return max(1, min(os.cpu_count() or 1, n_modes))
+    try:
+        n = int(arg)
+    except ValueError:
+        raise UserError(f"--jobs must be a positive number or auto, got {arg!r}") from None
+    if n < 1:
+        raise UserError(f"--jobs must be a positive number or auto, got {arg!r}")
+    return min(n, n_modes)
+
+
+def _isolated(job: dict, mode: str) -> dict:
+    """A worker of ``--jobs``: the run-up's nodes discover nobody outside this process
+    (ROS_AUTOMATIC_DISCOVERY_RANGE=OFF; the nodes of one process still meet), so runs of
+    the same namespace in parallel processes do not hear each other. An interrupted run
+    (its bag closed by run_runup) comes back as ``{"interrupted": mode}``."""
+    os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "OFF"
+    # no shared-memory transport: nothing to share outside the process, and parallel workers
+    # would race for the same Fast DDS port lock (an error line each, then another port)
+    os.environ.setdefault("FASTDDS_BUILTIN_TRANSPORTS", "UDPv4")
+    try:
+        return _one_mode(job, mode)
+    except KeyboardInterrupt:
+        return {"interrupted": mode}
+
+
+def _parallel(job: dict, modes: list[str], jobs: int) -> list[dict]:
+    """The modes' run-ups in ``jobs`` worker processes (forked after the imports, so those
+    are done once), results in the order of ``modes``. Ctrl-C reaches the workers too (one
+    process group): each closes its bag, and the command stops as interrupted."""
+    import multiprocessing as mp
+
+    # what every worker needs, imported before the fork
+    import agb_tools.analysis
+    import agb_tools.figures
+    import agb_tools.runup  # noqa: F401
+    from agb_controller import controller_node  # noqa: F401
+    from agb_plant_sim import plant_node, valve_node  # noqa: F401
+    from agb_tools import recorder_node, runup_node  # noqa: F401
+    with mp.get_context("fork").Pool(jobs, maxtasksperchild=1) as pool:
+        out = [p.get() for p in [pool.apply_async(_isolated, (job, m)) for m in modes]]
+    if any("interrupted" in o for o in out):
+        raise KeyboardInterrupt
+    return out
 
 
 def _journal_track(bag, ns: str) -> dict:

@@ -1,0 +1,58 @@
+"""``agb runup --jobs N`` (issue 10: the main job on both cores): the modes' run-ups in
+worker processes, each isolated (no discovery outside its process), give the same bags as
+one after the other in this process, the summary in the order of ``--modes``; bad values
+are one line. Nothing timed."""
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+
+import pytest
+
+from agb_tools.bag import bag_info, read_bag
+
+pytestmark = pytest.mark.ros
+
+PROFILE = ["--from", "1000", "--to", "1500", "--rate", "5000"]
+_ENV = dict(os.environ, OMP_NUM_THREADS="1", OPENBLAS_NUM_THREADS="1", MKL_NUM_THREADS="1")
+
+
+def _runup(out, *extra):
+    return subprocess.run([sys.executable, "-m", "agb_tools.cli", "runup", "--modes", "lqr,off", *PROFILE,
+                           "--out", str(out), "--json", *extra], capture_output=True, text=True, timeout=600,
+                          env=_ENV)
+
+
+def _loop(bag):
+    rec = read_bag(bag, ["/agb/displacement", "/agb/valve_command", "/agb/valve_state"])
+    return {t: [(m.step, m.x, m.y) if "displacement" in t else
+                (m.step, m.ux, m.uy) if "command" in t else (m.step, tuple(m.effective_voltage)) for _, m in v]
+            for t, v in rec.items()}
+
+
+@pytest.mark.slow
+def test_parallel_runups_record_the_same_bags_as_one_after_the_other(tmp_path):
+    par, seq = _runup(tmp_path / "par", "--jobs", "2"), _runup(tmp_path / "seq")
+    assert par.returncode == 0 and seq.returncode == 0, par.stderr[-2000:] + seq.stderr[-2000:]
+    dp, ds = json.loads(par.stdout), json.loads(seq.stdout)
+    assert list(dp["modes"]) == list(ds["modes"]) == ["lqr", "off"]           # the order of --modes
+    for mode in ("lqr", "off"):
+        bag = tmp_path / "par" / "bags" / f"runup_{mode}"
+        info = bag_info(bag)
+        assert info["complete"] and info["lost_samples"] == 0 and info["repeated_samples"] == 0, info["status"]
+        assert dp["modes"][mode]["steps"] == ds["modes"][mode]["steps"] > 1000
+        assert dp["modes"][mode]["peak_radial_m"] == ds["modes"][mode]["peak_radial_m"]
+        assert dp["modes"][mode]["foreign_messages"] == 0
+        assert _loop(bag) == _loop(tmp_path / "seq" / "bags" / f"runup_{mode}")
+    assert (tmp_path / "par" / "runup_envelope.png").stat().st_size > 10_000
+
+
+@pytest.mark.parametrize("extra, why", [(["--jobs", "0"], "--jobs must be a positive number or auto"),
+                                        (["--jobs", "two"], "--jobs must be a positive number or auto"),
+                                        (["--jobs", "2", "--network"], "not with --network or --live")])
+def test_bad_jobs_is_one_line(tmp_path, extra, why):
+    r = subprocess.run([sys.executable, "-m", "agb_tools.cli", "runup", "--modes", "off,pid", "--out",
+                        str(tmp_path), *extra], capture_output=True, text=True, timeout=120, env=_ENV)
+    assert r.returncode == 2 and why in r.stderr and "Traceback" not in r.stderr, r.stderr
