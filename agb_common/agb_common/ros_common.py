@@ -16,6 +16,7 @@ from __future__ import annotations
 import importlib
 import math
 import sys
+from pathlib import Path
 from dataclasses import dataclass
 from typing import Any
 from collections.abc import Callable, Iterable
@@ -28,6 +29,7 @@ import rclpy  # noqa: E402
 from builtin_interfaces.msg import Time  # noqa: E402
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor  # noqa: E402
 
+from agb_common.param_meta import file_meta  # noqa: E402
 from agb_common.params import ParamError, Params, load  # noqa: E402
 from agb_common.qos import (COMMAND_PUB, COMMAND_SUB, EVENT_PUB, EVENT_SUB, STATE_PUB, STATE_SUB, STREAM_DEPTH,  # noqa: E402
                             STREAM_PUB, STREAM_SUB)
@@ -54,13 +56,20 @@ def message_type(name: str) -> Any:
 @dataclass
 class Spec:
     """One ROS parameter of a node: name, default (its type is the parameter's
-    type), description with units, and what values are valid.
+    type), description, unit, and what values are valid.
 
-    ``lo``/``hi`` bound numbers (inclusive; ``lo_open`` makes the lower bound
-    exclusive, e.g. a positive duration), ``choices`` lists the valid strings,
-    ``runtime`` names a method of the node that applies a change while it runs
-    (it may raise ValueError to refuse it); without one the parameter is fixed
-    after start-up and a change is refused with the reason.
+    ``unit`` is the value's unit (``"-"`` for a pure number; strings and
+    booleans default to ``"-"``); the descriptor's description starts with it
+    in brackets (``[s] wall time ...``). ``lo``/``hi`` bound numbers (inclusive;
+    ``lo_open``/``hi_open`` make a bound exclusive, e.g. a positive duration)
+    and ``why`` says where the range comes from (the physics, a thesis value,
+    a choice); the descriptor carries a ``FloatingPointRange`` /
+    ``IntegerRange`` (an open side as +/-inf), so ROS itself refuses a value
+    outside. ``choices`` lists the valid strings, ``runtime`` names a method
+    of the node that applies a change while it runs (it may raise ValueError
+    to refuse it); without one the parameter is fixed after start-up:
+    declared read-only unless ``read_only=False`` is given (then a change is
+    refused with the reason by the on-set callback).
     """
     name: str
     default: Any
@@ -70,8 +79,27 @@ class Spec:
     lo_open: bool = False
     choices: tuple[str, ...] | None = None
     runtime: str | Callable[..., Any] | None = None
-    read_only: bool = False        # declared read-only (ROS refuses a change itself)
+    read_only: bool | None = None  # declared read-only (ROS refuses a change itself); None: without runtime
     length: int | None = None      # number lists: exactly this many values
+    unit: str | None = None        # "-": a pure number; None: strings/booleans "-", numbers unknown
+    hi_open: bool = False
+    why: str = ""                  # provenance of lo/hi
+
+    @property
+    def unit_text(self) -> str | None:
+        """The unit as the descriptor shows it (None for a number without one)."""
+        if self.unit is not None:
+            return self.unit
+        return "-" if self.kind in ("bool", "str", "bool[]", "str[]") else None
+
+    def _bounds_error(self, v: float, each: bool) -> str | None:
+        lo_bad = self.lo is not None and (v <= self.lo if self.lo_open else v < self.lo)
+        hi_bad = self.hi is not None and (v >= self.hi if self.hi_open else v > self.hi)
+        if not (lo_bad or hi_bad):
+            return None
+        op, b = (">" if self.lo_open else ">=", self.lo) if lo_bad else ("<" if self.hi_open else "<=", self.hi)
+        why = f" ({self.why})" if self.why else ""
+        return f"{'values must' if each else 'must'} be {op} {b:g}{why}, got {v:g}"
 
     @property
     def kind(self) -> str:
@@ -108,10 +136,9 @@ class Spec:
             v = int(value) if k == "int" else float(value)
             if not math.isfinite(v):
                 raise ValueError(f"must be finite, got {v}")
-            if self.lo is not None and (v <= self.lo if self.lo_open else v < self.lo):
-                raise ValueError(f"must be {'>' if self.lo_open else '>='} {self.lo:g}, got {v:g}")
-            if self.hi is not None and v > self.hi:
-                raise ValueError(f"must be <= {self.hi:g}, got {v:g}")
+            err = self._bounds_error(v, each=False)
+            if err:
+                raise ValueError(err)
             return v
         if k == "str":
             if not isinstance(value, str):
@@ -136,10 +163,9 @@ class Spec:
                 x = int(x) if k == "int[]" else float(x)
                 if not math.isfinite(x):
                     raise ValueError(f"values must be finite, got {value!r}")
-                if self.lo is not None and (x <= self.lo if self.lo_open else x < self.lo):
-                    raise ValueError(f"values must be {'>' if self.lo_open else '>='} {self.lo:g}, got {x:g}")
-                if self.hi is not None and x > self.hi:
-                    raise ValueError(f"values must be <= {self.hi:g}, got {x:g}")
+                err = self._bounds_error(x, each=True)
+                if err:
+                    raise ValueError(err)
                 out.append(x)
             return out
         if not isinstance(value, (list, tuple)) or not all(isinstance(s, str) for s in value):
@@ -151,24 +177,42 @@ class Spec:
                 raise ValueError(f"entries must be among {', '.join(self.choices)}; got {bad}")
         return strs
 
+    @property
+    def interval(self) -> str:
+        """``(0, 60]``-style range ('' without bounds)."""
+        if self.lo is None and self.hi is None:
+            return ""
+        lo = "-inf" if self.lo is None else f"{self.lo:g}"
+        hi = "inf" if self.hi is None else f"{self.hi:g}"
+        return (f"{'(' if self.lo_open or self.lo is None else '['}{lo}, "
+                f"{hi}{')' if self.hi_open or self.hi is None else ']'}")
+
     def descriptor(self) -> Any:
         from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
         text = []
-        if self.lo is not None or self.hi is not None:
-            text.append(f"{'(' if self.lo_open else '['}{'-inf' if self.lo is None else f'{self.lo:g}'}, "
-                        f"{'inf' if self.hi is None else f'{self.hi:g}'}]")
+        if self.interval:
+            text.append(f"range {self.interval}" + (f": {self.why}" if self.why else ""))
         if self.choices:
             text.append("one of " + ", ".join(self.choices))
         if self.length is not None:
             text.append(f"{self.length} values")
         if self.runtime is None:
             text.append("fixed after start-up")
-        d = ParameterDescriptor(name=self.name, description=self.description,
-                                additional_constraints="; ".join(text), read_only=self.read_only)
-        if self.kind == "float" and self.lo is not None and self.hi is not None:
-            d.floating_point_range = [FloatingPointRange(from_value=float(self.lo), to_value=float(self.hi))]
-        if self.kind == "int" and self.lo is not None and self.hi is not None:
-            d.integer_range = [IntegerRange(from_value=int(self.lo), to_value=int(self.hi))]
+        unit = self.unit_text
+        read_only = self.runtime is None if self.read_only is None else self.read_only
+        d = ParameterDescriptor(name=self.name,
+                                description=(f"[{unit}] " if unit is not None else "") + self.description,
+                                additional_constraints="; ".join(text), read_only=read_only)
+        # ROS checks these itself (before the on-set callback); an open side is +/-inf, an
+        # exclusive bound is enforced by check() (ROS ranges are inclusive)
+        if self.kind == "float" and (self.lo is not None or self.hi is not None):
+            d.floating_point_range = [FloatingPointRange(
+                from_value=-math.inf if self.lo is None else float(self.lo),
+                to_value=math.inf if self.hi is None else float(self.hi))]
+        if self.kind == "int" and (self.lo is not None or self.hi is not None):
+            big = 2**63 - 1
+            d.integer_range = [IntegerRange(from_value=-big if self.lo is None else math.ceil(self.lo),
+                                            to_value=big if self.hi is None else math.floor(self.hi))]
         return d
 
 
@@ -260,8 +304,10 @@ def load_node_params(node: Any, default_file: str, runtime: dict[str, Callable[.
     name:=value`` and ``--params-file FILE`` (``<node>: ros__parameters:``
     nested as in the package YAML) override it, and the returned Params hold
     the result, so the node reads every value as before. The descriptor
-    says the file and path, the type, ``limits[path]`` = (lo, hi) if given,
-    the list length, and read-only unless ``runtime[path]`` is a callable
+    says the unit, the file and path and the value's comment, the type, the
+    range (both from the file's ``[unit] {range: reason}`` tags,
+    :mod:`agb_common.param_meta`; ``limits[path]`` = (lo, hi) replaces a
+    range), the list length, and read-only unless ``runtime[path]`` is a callable
     that applies a change while the node runs (it may raise ValueError to
     refuse it; the change is validated by the type, length and limits
     first). Paths in ``exclude`` are not declared (the node declares them
@@ -271,14 +317,22 @@ def load_node_params(node: Any, default_file: str, runtime: dict[str, Callable[.
         Spec("overrides", [""], "KEY=VALUE overrides of the parameter file")])
     params = load(v["params_file"], v["overrides"])
     runtime, limits, skip = runtime or {}, limits or {}, set(exclude)
+    source = Path(params.source)
+    tags = file_meta(source) if source.is_file() else {}
     specs = []
     for path, value in file_leaves(params):
         if path in skip or path in ("params_file", "overrides"):
             continue
-        lo, hi = limits.get(path, (None, None))
+        m = tags.get(path)
+        lo, hi, lo_open, hi_open, why = ((m.lo, m.hi, m.lo_open, m.hi_open, m.why) if m is not None
+                                         else (None, None, False, False, ""))
+        if path in limits:
+            (lo, hi), lo_open, hi_open, why = limits[path], False, False, "set by the node"
         fn = runtime.get(path)
-        specs.append(Spec(path, value, f"{params.source}: {path}", lo=lo, hi=hi, runtime=fn,
-                          read_only=fn is None, length=len(value) if isinstance(value, list) else None))
+        text = f"{params.source}: {path}" + (f": {m.text}" if m is not None and m.text else "")
+        specs.append(Spec(path, value, text, lo=lo, hi=hi, lo_open=lo_open, hi_open=hi_open, why=why,
+                          unit=m.unit if m is not None else None, runtime=fn, read_only=fn is None,
+                          length=len(value) if isinstance(value, list) else None))
     unknown = sorted(set(runtime) - {s.name for s in specs})
     if unknown:
         raise ValueError(f"runtime parameters {unknown} are not leaves of {params.source}")

@@ -49,12 +49,6 @@ from agb_plant_sim.ros_common import (STATE_PUB, STATE_SUB, STREAM_PUB, STREAM_S
                                       load_node_params, run_node)
 
 _U32 = 2**32 - 1
-#: bounds of a gain changed at run time (both channels): far beyond any gain of controller.yaml
-#: (|kp| <= 0.34e6 V/m, |ki| <= 700 V/(m s), kd <= 125 V s/m), so only a slip (a missing exponent,
-#: an extra factor of 1e3) or a non-number is refused
-GAIN_LIMITS = {"kp": (-1e7, 1e7), "ki": (-1e6, 1e6), "kd": (-1e4, 1e4)}
-
-
 #: the controller's health on /diagnostics (diagnostics.py)
 DIAGNOSTICS = [
     Check("rejected_measurements", WARN, "rejected measurements"),
@@ -75,9 +69,8 @@ class ControllerNode(Node):
                    for g in ("kp", "ki", "kd")}
         runtime["p.kp"] = partial(self._set_gain, "p", "kp")
         runtime["watchdog"] = self._set_watchdog
-        limits = {k: GAIN_LIMITS[k.split(".")[1]] for k in runtime if "." in k}
-        limits["watchdog"] = (1e-3, 60.0)
-        self.params = load_node_params(self, "controller", runtime=runtime, exclude=("mode",), limits=limits)
+        # units and ranges (gains, watchdog) from controller.yaml's [unit] {range: reason} tags
+        self.params = load_node_params(self, "controller", runtime=runtime, exclude=("mode",))
         self.watchdog = self.params.float("watchdog", positive=True)
         self.reference = np.array(self.params.floats("reference", 2))
         self.mode = ""
@@ -88,7 +81,8 @@ class ControllerNode(Node):
             Spec("mode", self.params.str("mode", choices=MODES), "controller mode (default: controller.yaml)",
                  choices=MODES, runtime="_set_mode"),
             Spec("status_every", 50, "publish controller_status every this many measurements (0: only on "
-                 "watchdog changes)", lo=0, hi=10**6, runtime="_set_status_every")])
+                 "watchdog changes)", unit="-", lo=0, hi=10**6, runtime="_set_status_every",
+                 why="a count of measurements; 1e6 = 200 s at 5 kHz (chosen)")])
         self._set_mode(v["mode"])
         self.status_every = v["status_every"]
         self.rejected = self.duplicates = self.stale = self.refused = 0

@@ -85,7 +85,7 @@ def load_loop_key(node) -> tuple[bytes | None, str]:
     if not node.has_parameter("loop_key_file"):
         from rcl_interfaces.msg import ParameterDescriptor
         node.declare_parameter("loop_key_file", "", ParameterDescriptor(
-            description="file with the run's loop key (hex, mode 0600); empty: $AGB_LOOP_KEY_FILE, "
+            description="[-] file with the run's loop key (hex, mode 0600); empty: $AGB_LOOP_KEY_FILE, "
                         "else the loop is unauthenticated", read_only=True))
     path = node.get_parameter("loop_key_file").value or ""
     src = "parameter loop_key_file"
@@ -360,7 +360,7 @@ class CallGuard:
         self.auth, self.guard = auth, guard if guard is not None else ReplayGuard()
         if not node.has_parameter("allowed_callers"):
             node.declare_parameter("allowed_callers", [""], ParameterDescriptor(
-                description="without a loop key: sender ids (hex) allowed to call the services besides "
+                description="[-] without a loop key: sender ids (hex) allowed to call the services besides "
                             "the paired run-up node; '*' = anyone in the domain", read_only=True))
         allowed = [a.strip().lower() for a in node.get_parameter("allowed_callers").value if a.strip()]
         self.anyone = "*" in allowed

@@ -36,13 +36,17 @@ from agb_plant_sim.ros_common import COMMAND_PUB, STREAM_SUB, Spec, declare_para
 RPM = 2 * math.pi / 60.0
 
 #: the rig's turbine runs to 12,000 rpm (thesis sec. 2.1); 1e5 rpm leaves room for other plants
+_SPEED_WHY = "a speed; the rig's turbine runs to 12,000 rpm (thesis sec. 2.1), 1e5 rpm leaves room for other plants"
 PARAMS = [
-    Spec("start_rpm", 1000.0, "start speed [rpm]", lo=0.0, hi=1e5),
-    Spec("end_rpm", 11000.0, "end speed [rpm]", lo=0.0, hi=1e5),
-    Spec("rate_rpm_s", 4000.0, "ramp rate [rpm/s]", lo=0.0, lo_open=True, hi=1e6),
-    Spec("dwell", 0.1, "time at the start speed before the ramp [s]", lo=0.0, hi=1e4),
-    Spec("hold", 0.05, "time at the end speed [s]", lo=0.0, hi=1e4),
-    Spec("limit", 3.0e-5, "displacement limit for the touchdown count [m]", lo=0.0, lo_open=True, hi=1.0),
+    Spec("start_rpm", 1000.0, "start speed", unit="rpm", lo=0.0, hi=1e5, why=_SPEED_WHY),
+    Spec("end_rpm", 11000.0, "end speed", unit="rpm", lo=0.0, hi=1e5, why=_SPEED_WHY),
+    Spec("rate_rpm_s", 4000.0, "ramp rate", unit="rpm/s", lo=0.0, lo_open=True, hi=1e6,
+         why="a ramp that moves; 1e6 rpm/s reaches any speed in 0.1 s (chosen)"),
+    Spec("dwell", 0.1, "time at the start speed before the ramp", unit="s", lo=0.0, hi=1e4,
+         why="a duration (chosen bound)"),
+    Spec("hold", 0.05, "time at the end speed", unit="s", lo=0.0, hi=1e4, why="a duration (chosen bound)"),
+    Spec("limit", 3.0e-5, "displacement limit for the touchdown count", unit="m", lo=0.0, lo_open=True, hi=1.0,
+         why="a distance; 1 m is no rotor's motion (chosen)"),
     Spec("on_contact", "continue", "sleeve contact reported in bearing_state: continue the run-up, or abort "
          "(speed to 0, run ended)", choices=("continue", "abort")),
 ]

@@ -19,11 +19,11 @@
 # quasi-static actuator it integrates toward larger offsets (a real pole near
 # +B* |Ki| / k_film, about +0.01 1/s: invisible in seconds-long runs).
 mode: pid                 # off | p | pid | lqr | pid_retuned (not the thesis' gains, see below) | lqr_scheduled
-sample_time: 2.0e-4       # [s] Ts = 0.2 ms, dSPACE DS1104 (J4 sec. 3)
-output_limit: 5.0         # [V] |ux|, |uy| <= 5 V: the 5 V bias +/- 5 V spans the 0-10 V piezo range (thesis sec. 2.2.4)
-watchdog: 0.05            # [s] wall time without a measurement before the status reports the watchdog (assumed)
-reference: [0.0, 0.0]     # [m] disc position set-point relative to static equilibrium
-# [m] largest |error| the controllers accept; a larger or non-finite one is a sensor
+sample_time: 2.0e-4       # [s] {(0, inf): a sample time} Ts = 0.2 ms, dSPACE DS1104 (J4 sec. 3)
+output_limit: 5.0         # [V] {(0, 5]: the bias 5 V +/- the output stays in the 0-10 V piezo range (thesis sec. 2.2.4)} |ux|, |uy| <= 5 V: the 5 V bias +/- 5 V spans the 0-10 V piezo range (thesis sec. 2.2.4)
+watchdog: 0.05            # [s] {[0.001, 60]: 5 samples at 5 kHz at least; a fault noticed after more than a minute is not watched (chosen)} wall time without a measurement before the status reports the watchdog (assumed)
+reference: [0.0, 0.0]     # [m] {[-1e-3, 1e-3]: inside measurement_range} disc position set-point relative to static equilibrium
+# [m] {(0, inf): a distance} largest |error| the controllers accept; a larger or non-finite one is a sensor
 # fault: rejected (counted), the output held, the state untouched. The journal touches
 # down at the 36 um clearance and the overhung disc moves a few times that at most;
 # 1 mm (~28 clearances) is no physical motion and within eddy-current probe ranges
@@ -32,14 +32,14 @@ reference: [0.0, 0.0]     # [m] disc position set-point relative to static equil
 measurement_range: 1.0e-3
 
 p:
-  kp: [-1.0e5, -1.0e5]    # [V/m] J3 swept 0.5e5 ... 2.0e5 V/m at 2,000 rpm (J3 sign); a mid value, negated (see above)
-  cutoff: 10000.0         # [Hz] first-order low-pass on the output, J3: N = 10,000 Hz
+  kp: [-1.0e5, -1.0e5]    # [V/m] {[-1e7, 1e7]: 30x any kp here (0.34e6): only a slip (a missing exponent, a factor 1e3) is refused} J3 swept 0.5e5 ... 2.0e5 V/m at 2,000 rpm (J3 sign); a mid value, negated (see above)
+  cutoff: 10000.0         # [Hz] {(0, inf): a filter bandwidth} first-order low-pass on the output, J3: N = 10,000 Hz
 
 pid:
-  kp: [-0.18e6, -0.34e6]  # [V/m] J4 eq. 20: KpX, KpY, as printed
-  ki: [-7.0e2, -7.0e2]    # [V/(m s)] J4 eq. 20: KiX = KiY, as printed
-  kd: [10.0, 20.0]        # [V s/m] J4 eq. 20: KdX, KdY, as printed
-  derivative_cutoff: 10000.0  # [Hz] filter on the derivative, same N as J3 (J4 is silent; assumed)
+  kp: [-0.18e6, -0.34e6]  # [V/m] {[-1e7, 1e7]: 30x any kp here (0.34e6): only a slip (a missing exponent, a factor 1e3) is refused} J4 eq. 20: KpX, KpY, as printed
+  ki: [-7.0e2, -7.0e2]    # [V/(m s)] {[-1e6, 1e6]: 1,000x any ki here (700): only a slip is refused} J4 eq. 20: KiX = KiY, as printed
+  kd: [10.0, 20.0]        # [V s/m] {[-1e4, 1e4]: 80x any kd here (125): only a slip is refused} J4 eq. 20: KdX, KdY, as printed
+  derivative_cutoff: 10000.0  # [Hz] {(0, inf): a filter bandwidth} filter on the derivative, same N as J3 (J4 is silent; assumed)
 
 pid_retuned:
   # NOT THE THESIS' GAINS (mode `pid_retuned`). J4's PID (section `pid`) on the calibrated rig
@@ -55,10 +55,10 @@ pid_retuned:
   #    Kd = 254 V s/m (12 krpm); gain margin 2: Kd = 125 V s/m.
   #  Result (`agb validate`, rows RT-*): 7 krpm first pair 93 / 108 Hz, zeta 0.27 / 0.33 (x4.3 / x6.0 over
   #  the open loop's 0.063 / 0.055), 1X amplitude -66 % without saturating. Not tuned on any scoreboard row.
-  kp: [-1.0e5, -1.0e5]      # [V/m] see above (J4: -0.18e6 / -0.34e6)
-  ki: [-7.0e2, -7.0e2]      # [V/(m s)] J4 eq. 20, unchanged
-  kd: [125.0, 125.0]        # [V s/m] see above (J4: 10 / 20)
-  derivative_cutoff: 10000.0  # [Hz] as pid
+  kp: [-1.0e5, -1.0e5]      # [V/m] {[-1e7, 1e7]: 30x any kp here (0.34e6): only a slip (a missing exponent, a factor 1e3) is refused} see above (J4: -0.18e6 / -0.34e6)
+  ki: [-7.0e2, -7.0e2]      # [V/(m s)] {[-1e6, 1e6]: 1,000x any ki here (700): only a slip is refused} J4 eq. 20, unchanged
+  kd: [125.0, 125.0]        # [V s/m] {[-1e4, 1e4]: 80x any kd here (125): only a slip is refused} see above (J4: 10 / 20)
+  derivative_cutoff: 10000.0  # [Hz] {(0, inf): a filter bandwidth} as pid
 
 lqr:
   # State feedback with integral action and observer (J4 eqs. 21-29,
@@ -67,15 +67,15 @@ lqr:
   # The operating point's injection pressure and bias voltage are the simulated
   # plant's: plant.yaml fe_linear.bearing_overrides over bearing.yaml (J4: 4 bar,
   # u0 = 5 V on all four piezos), so the design matches the plant.
-  design_speed_rpm: 8000.0  # [rpm] J4 sec. 3.1: "between the two critical speeds"
+  design_speed_rpm: 8000.0  # [rpm] {[0, inf): a speed} J4 sec. 3.1: "between the two critical speeds"
   plant_overrides: []       # KEY=VALUE overrides of plant.yaml for the design model only (default: none)
-  n_states: 8               # [-] J4: pseudo-modal reduction keeping the first 8 eigenvalues (4 complex pairs)
+  n_states: 8               # [-] {[2, inf): one complex pair of modes at least} J4: pseudo-modal reduction keeping the first 8 eigenvalues (4 complex pairs)
   # J4 eq. 28 diagonal, on [eta1..eta4, deta1..deta4, zi_x, zi_y] (agb's reading: the
   # first two entries weigh the disc displacements of the first two modes, backward
   # and forward; the last two the error integrals)
-  r1: [3900.0, 2500.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 25.0, 25.0]
-  r2: [1.0, 1.0]            # J4 eq. 29: R2 = I2 (on u [V])
-  # [m] unit of the states R1 weighs (Q = R1 / state_unit^2). J4 prints bare numbers and does
+  r1: [3900.0, 2500.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 25.0, 25.0]   # [-] {[0, inf): the diagonal of a positive semi-definite Q} J4 eq. 28
+  r2: [1.0, 1.0]            # [1/V^2] {(0, inf): the diagonal of a positive definite R} J4 eq. 29: R2 = I2 (on u [V])
+  # [m] {(0, inf): a length} unit of the states R1 weighs (Q = R1 / state_unit^2). J4 prints bare numbers and does
   # not state its state units. Calibrated rig (config/calibration.yaml `fitted`), regulator poles
   # on the 8 krpm design model: on SI states (1 m) the weights do nothing (first-mode damping
   # 0.062 -> 0.062); 1 mm gives x2.1; 0.1 mm (chosen) gives first/second-mode damping x7.7 / x10.7
@@ -87,8 +87,8 @@ lqr:
   # x5.9 / x16 with 0.1 mm.)
   state_unit: 1.0e-4
   # z-plane observer poles, J4 sec. 3.1.2 (Ts = 0.2 ms: s = ln(z)/Ts = -5,250 ... -5,970 1/s)
-  observer_poles: [0.304, 0.303, 0.305, 0.306, 0.31, 0.33, 0.34, 0.35]
-  # [-] s-plane scaling of observer_poles actually placed: z = observer_poles ** observer_speed
+  observer_poles: [0.304, 0.303, 0.305, 0.306, 0.31, 0.33, 0.34, 0.35]   # [-] {(-1, 1): inside the unit circle: a stable observer} J4 sec. 3.1.2
+  # [-] {(0, inf): a factor on the poles' distance from the origin in the s-plane} s-plane scaling of observer_poles actually placed: z = observer_poles ** observer_speed
   # (1.0 = J4 as printed). agb deviates. On the calibrated rig (housing DOFs, 148 states) J4's poles
   # (observer bandwidth ~950 Hz) make the full loop UNSTABLE at every speed, Re s +635 ... +962 1/s at
   # 950-1,170 Hz: the 8-state observer spills over into the 922 / 984 Hz pair and the housing pair
@@ -112,4 +112,4 @@ lqr_scheduled:
   # damping 0.30-0.33). Measured (docs/notes/issue-14.md): it does NOT bring the 1X response past 10 krpm
   # below the uncontrolled one (1.11-1.35 x off, single-point 1.15-1.30 x): the cause is J4's integral
   # weights, not the design speed.
-  speeds_rpm: [0.0, 1000.0, 2000.0, 3000.0, 4000.0, 5000.0, 6000.0, 7000.0, 8000.0, 9000.0, 10000.0, 11000.0, 12000.0]
+  speeds_rpm: [0.0, 1000.0, 2000.0, 3000.0, 4000.0, 5000.0, 6000.0, 7000.0, 8000.0, 9000.0, 10000.0, 11000.0, 12000.0]   # [rpm] {[0, inf): speeds} the grid above
