@@ -12,8 +12,14 @@
   keeps. Loaded through FASTRTPS_DEFAULT_PROFILES_FILE by agb_common.dds_profile
   unless the user names a profile file of their own; ROS QoS (history, depth,
   reliability, durability) still comes from the code (RMW_FASTRTPS_USE_QOS_FROM_XML unset).
+
+  Fast DDS' own log (errors, warnings) goes to stderr (StdoutErrConsumer), not to its
+  default stdout: a shared-memory port left locked by a dead process, a bad
+  ROS_DISCOVERY_SERVER, ... would otherwise print into the stdout of `agb ... --json`
+  (tests/test_dds_profile.py).
 -->
-<profiles xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
+<dds xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
+<profiles>
   <data_writer profile_name="agb_default_writer" is_default_profile="true">
     <topic>
       <resourceLimitsQos>
@@ -35,3 +41,14 @@
     </topic>
   </data_reader>
 </profiles>
+<log>
+  <use_default>FALSE</use_default>
+  <consumer>
+    <class>StdoutErrConsumer</class>
+    <property>
+      <name>stderr_threshold</name>
+      <value>Log::Kind::Warning</value>
+    </property>
+  </consumer>
+</log>
+</dds>
