@@ -19,6 +19,7 @@ displacements.
 """
 from __future__ import annotations
 
+import bisect
 import math
 from dataclasses import dataclass
 
@@ -26,6 +27,7 @@ import numpy as np
 
 from agb_common.discretize import zoh
 from agb_common.params import Params, load
+from agb_plant_sim.scheduled_step import ScheduledStep
 
 __all__ = ["FELinearPlant", "LinearisedRig", "linearised_rig"]
 
@@ -43,7 +45,25 @@ class LinearisedRig:
     table: object              # bearing.table.CoefficientTable (one pressure, bias, layout)
 
 
+_RIGS: dict[str, LinearisedRig] = {}
+_OPERATORS: dict[str, tuple] = {}          # discretised operators per rig, dt and model (see _operators)
+
+
+def _rig_key(p: Params) -> str:
+    from agb_plant_sim.calibration import calibration_digest
+    return p.section("fe_linear").digest() + calibration_digest()
+
+
 def linearised_rig(p: Params, progress=False) -> LinearisedRig:
+    """The rig of ``p``'s ``fe_linear`` section, memoised in-process on its digest and the
+    calibration's (the bearing table comes from its disk cache; nothing here is mutated)."""
+    key = _rig_key(p)
+    if key not in _RIGS:
+        _RIGS[key] = _linearised_rig(p, progress)
+    return _RIGS[key]
+
+
+def _linearised_rig(p: Params, progress=False) -> LinearisedRig:
     from agb_plant_sim.bearing.table import coefficient_table
     from agb_plant_sim.rotor.rig import build_rig, gas_bearing_static_load
 
@@ -66,6 +86,7 @@ class FELinearPlant:
     def __init__(self, p: Params, dt: float, progress=False):
         rig = linearised_rig(p, progress)
         self.model, self.table, self.speeds_rpm = rig.model, rig.table, rig.speeds_rpm
+        self._grid = [float(v) for v in self.speeds_rpm]
         self.weight_share = rig.weight_share
         self.bias = rig.bearing_params.float("actuation.bias_voltage")
         self.clearance = rig.bearing_params.float("bearing.clearance", positive=True)
@@ -81,6 +102,7 @@ class FELinearPlant:
         E[n:, 0:2] = m.Minv @ m.bearing_input("gas", g)   # film force: journal (+), housing (-) if supported
         E[n:, 2:4] = m.Minv[:, [4 * d, 4 * d + 1]]
         self.n = 2 * n
+        self._rig_key = _rig_key(p) + f"|{dt!r}"
         self._discretise(E, dt)
         self.i_disc = [4 * d, 4 * d + 1]
         self.i_journal = [4 * g, 4 * g + 1]
@@ -89,19 +111,49 @@ class FELinearPlant:
         self.i_housing = [] if h is None else [h.start, h.start + 1]
         self.i_housing_vel = [] if h is None else [n + h.start, n + h.start + 1]
         self.dt = dt
-        self.z = np.zeros(2 * n)
         self.u_eff = np.full(4, self.bias)
-        self.f_act = np.zeros(2)
         self.omega = 0.0
         self._i, self._w = 0, 0.0                     # speed bracket of self.omega
 
+    def _operators(self, build):
+        """``build()`` memoised in-process per rig, dt and model class (the exact ZOH of
+        25 grid models is most of a plant's set-up; a run-up builds a plant per mode)."""
+        key = f"{type(self).__name__}|{self._rig_key}"
+        if key not in _OPERATORS:
+            ops = build()
+            for a in ops:
+                if isinstance(a, np.ndarray):
+                    a.setflags(write=False)       # shared by every plant of this rig
+            _OPERATORS[key] = ops
+        return _OPERATORS[key]
+
     def _discretise(self, E: np.ndarray, dt: float) -> None:
         """Exact ZOH ``(Ad, Ed)`` of the 144-state model at every grid speed (inputs
-        ``E``: journal and disc forces). ``fe_reduced`` overrides this."""
-        self.Ad = np.empty((len(self.speeds_rpm), self.n, self.n))
-        self.Ed = np.empty((len(self.speeds_rpm), self.n, E.shape[1]))
-        for i, A in enumerate(self.state_matrices()):
-            self.Ad[i], self.Ed[i] = zoh(A, E, dt)
+        ``E``: journal and disc forces), stored as one operator ``S = [Ad, Ed]`` per
+        grid speed on x = [z, f_journal, f_disc] (``scheduled_step``; ``Ad``, ``Ed`` are
+        views of it). ``fe_reduced`` overrides this."""
+        def build():
+            S = np.empty((len(self.speeds_rpm), self.n, self.n + E.shape[1]))
+            for i, A in enumerate(self.state_matrices()):
+                S[i, :, :self.n], S[i, :, self.n:] = zoh(A, E, dt)
+            return (S,)
+        (S,) = self._operators(build)
+        self.Ad, self.Ed = S[:, :, :self.n], S[:, :, self.n:]
+        self.core = ScheduledStep(S, self.B_inj, self.bias)
+
+    @property
+    def z(self) -> np.ndarray:
+        """The 144-state (148 with the housing) vector [q, q̇] (a view, advanced in place)."""
+        return self.core.x[:self.n]
+
+    @z.setter
+    def z(self, value) -> None:
+        self.core.x[:self.n] = value
+
+    @property
+    def f_act(self) -> np.ndarray:
+        """Film force of the valves on the journal over the last step [N]."""
+        return self.core.f_act
 
     def state_matrices(self) -> list[np.ndarray]:
         """Continuous ``A`` (144 x 144) of the rotor on the linearised film at each grid speed."""
@@ -111,9 +163,10 @@ class FELinearPlant:
 
     # -- scheduling ----------------------------------------------------------
     def _bracket(self, omega: float) -> tuple[int, float]:
-        rpm = min(max(omega * 30 / math.pi, 0.0), self.speeds_rpm[-1])
-        i = min(int(np.searchsorted(self.speeds_rpm, rpm, side="right")) - 1, len(self.speeds_rpm) - 2)
-        w = (rpm - self.speeds_rpm[i]) / (self.speeds_rpm[i + 1] - self.speeds_rpm[i])
+        sp = self._grid                               # the grid as floats (bisect: no numpy call per step)
+        rpm = min(max(omega * 30 / math.pi, 0.0), sp[-1])
+        i = min(bisect.bisect_right(sp, rpm) - 1, len(sp) - 2)
+        w = (rpm - sp[i]) / (sp[i + 1] - sp[i])
         return i, w
 
     def _blend(self, table: np.ndarray) -> np.ndarray:
@@ -128,31 +181,34 @@ class FELinearPlant:
 
     def actuator_force(self, u_eff, omega: float) -> np.ndarray:
         """Film force on the journal [N] from the injectors' effective voltages
-        ``u_eff`` [V] (bottom, top, left, right) about the bias."""
+        ``u_eff`` [V] (bottom, top, left, right) about the bias (a copy; ``step``
+        keeps the one it applied in ``f_act``)."""
         self._set_speed(omega)
         self.u_eff = u_eff
-        return self._blend(self.B_inj) @ (u_eff - self.bias)
+        return self.core.actuator_force(u_eff, self._i, self._w).copy()
 
     def step(self, u_eff, f_disc, omega: float) -> None:
-        self.f_act = self.actuator_force(u_eff, omega)     # also sets the speed bracket
-        f = np.concatenate([self.f_act, np.asarray(f_disc, float)])
-        i, w = self._i, self._w
-        z0 = self.z
-        if w == 0.0:
-            self.z = self.Ad[i] @ z0 + self.Ed[i] @ f
-        else:
-            self.z = (1 - w) * (self.Ad[i] @ z0 + self.Ed[i] @ f) + w * (self.Ad[i + 1] @ z0 + self.Ed[i + 1] @ f)
+        """Advance one sample: injector effective voltages ``u_eff`` [V], disc force
+        ``f_disc`` [N], speed ``omega`` [rad/s]."""
+        self._set_speed(omega)
+        self.u_eff = u_eff
+        self.core.step(u_eff, f_disc, self._i, self._w)
 
     # -- outputs ---------------------------------------------------------------
     def disc(self) -> np.ndarray:
-        return self.z[self.i_disc]
+        j = self.i_disc[0]
+        return self.core.x[j:j + 2].copy()
 
     def journal(self) -> np.ndarray:
         """Journal displacement from the bearing centre [m]: equilibrium + deviation."""
         return self._blend(self.eq) + self._gap(self.i_journal, self.i_housing)
 
     def _gap(self, ij, ih) -> np.ndarray:
-        return self.z[ij] - self.z[ih] if ih else self.z[ij]
+        x, a = self.core.x, ij[0]                     # the index pairs are adjacent DOFs (x, y)
+        if ih:
+            b = ih[0]
+            return x[a:a + 2] - x[b:b + 2]
+        return x[a:a + 2].copy()
 
     def film_force(self) -> np.ndarray:
         """Dynamic film force on the journal [N] (deviation from the weight share)."""

@@ -21,6 +21,7 @@ import numpy as np
 
 from agb_plant_sim.fe_plant import FELinearPlant
 from agb_plant_sim.modal_reduction import reduce_modal
+from agb_plant_sim.scheduled_step import ScheduledStep
 from agb_common.params import Params
 
 __all__ = ["FEReducedPlant"]
@@ -44,34 +45,35 @@ class FEReducedPlant(FELinearPlant):
         if h is not None:                               # gap = journal - housing
             C[2, h.start] = C[3, h.start + 1] = -1.0
             C[4, n + h.start] = C[5, n + h.start + 1] = -1.0
-        self.modal = reduce_modal(self.state_matrices(), E, C, self.speeds_rpm, self.cutoff_hz)
-        Ad, Ed = self.modal.discrete(dt)                # (ns, r, r), (ns, r, 4)
-        Cr, Dr = self.modal.Cr, self.modal.D            # (ns, 6, r), (ns, 6, 4)
-        r = self.modal.r
-        # one operator per grid speed on x = [zeta; f]: [zeta_next; y_next] = S x, with
-        # y_next = Cr zeta_next + Dr f (the residual on the input held over the step)
-        self.S = np.concatenate([np.concatenate([Ad, Ed], axis=2),
-                                 np.concatenate([Cr @ Ad, Cr @ Ed + Dr], axis=2)], axis=1)
-        self.r = r
-        self._x = np.zeros(r + 4)                       # [zeta, f_journal, f_disc]
-        self.y = np.zeros(6)
+        def build():
+            modal = reduce_modal(self.state_matrices(), E, C, self.speeds_rpm, self.cutoff_hz)
+            Ad, Ed = modal.discrete(dt)                 # (ns, r, r), (ns, r, 4)
+            Cr, Dr = modal.Cr, modal.D                  # (ns, 6, r), (ns, 6, 4)
+            # one operator per grid speed on x = [zeta; f]: [zeta_next; y_next] = S x, with
+            # y_next = Cr zeta_next + Dr f (the residual on the input held over the step)
+            S = np.concatenate([np.concatenate([Ad, Ed], axis=2),
+                                np.concatenate([Cr @ Ad, Cr @ Ed + Dr], axis=2)], axis=1)
+            return modal, S
+        self.modal, self.S = self._operators(build)
+        self.r = self.modal.r
+        self.core = ScheduledStep(self.S, self.B_inj, self.bias)   # x = [zeta, f_journal, f_disc]
 
     def step(self, u_eff, f_disc, omega: float) -> None:
         """Advance one sample: injector effective voltages ``u_eff`` [V], disc force
         ``f_disc`` [N], speed ``omega`` [rad/s] (as ``fe_linear``)."""
-        self.f_act = self.actuator_force(u_eff, omega)     # also sets the speed bracket
-        x, r = self._x, self.r
-        x[r:r + 2] = self.f_act
-        x[r + 2:] = f_disc
-        i, w = self._i, self._w
-        out = self.S[i] @ x if w == 0.0 else (1 - w) * (self.S[i] @ x) + w * (self.S[i + 1] @ x)
-        x[:r] = out[:r]
-        self.y = out[r:]
+        self._set_speed(omega)
+        self.u_eff = u_eff
+        self.core.step(u_eff, f_disc, self._i, self._w)
+
+    @property
+    def y(self) -> np.ndarray:
+        """Outputs of the last step: disc, journal gap, gap velocity (6,) (a view)."""
+        return self.core.y[self.r:]
 
     @property
     def zr(self) -> np.ndarray:
         """The reduced state (r,)."""
-        return self._x[:self.r]
+        return self.core.x[:self.r]
 
     # -- outputs ---------------------------------------------------------------
     def _no_full_state(self):
@@ -82,7 +84,7 @@ class FEReducedPlant(FELinearPlant):
     z = property(_no_full_state, lambda self, value: None)
 
     def disc(self) -> np.ndarray:
-        return self.y[0:2]
+        return self.y[0:2].copy()
 
     def journal(self) -> np.ndarray:
         """Journal displacement from the bearing centre [m]: equilibrium + gap deviation."""
