@@ -171,11 +171,73 @@ def main() -> None:
         for label, sec in cost.items():
             rep.add(f"numba per process: import + first kernel, {label} cache", sec, n=1)
 
-    total = {k: t_plant[k][0] for k in t_plant}
-    for k, sec in total.items():
+    # -- valves ------------------------------------------------------------------
+    old_pv = load_base("agb_plant_sim/agb_plant_sim/piezo_valve.py", "piezo_valve_base")
+    from agb_plant_sim import piezo_valve as new_pv
+    vp = valve_params(p)
+    vb = {"before": old_pv.build_valves(vp),
+          "numpy": new_pv.FourValves(new_pv.ValveParams.from_params(vp), compiled=False)}
+    if have_numba:
+        vb["numba"] = new_pv.FourValves(new_pv.ValveParams.from_params(vp), compiled=True)
+
+    def valve_fn(v):
+        def fn(k):
+            v.step(ux[k][0], ux[k][1])
+        return fn
+
+    t_valve = interleaved({k: valve_fn(v) for k, v in vb.items()})
+    vlabels = {"before": "BEFORE", "numpy": "AFTER, numpy (unchanged)", "numba": "AFTER, numba kernel"}
+    for k, (best, med) in t_valve.items():
         kw = dict(floor=BUDGET, floor_label="the 200 us sample budget") if k == "before" else \
-            dict(floor=total["before"], floor_label="BEFORE of this run", ratio_label="x faster than BEFORE")
-        rep.add(f"cores of one step, {labels[k]}", sec, **kw)
+            dict(floor=t_valve["before"][0], floor_label="BEFORE of this run", ratio_label="x faster than BEFORE")
+        rep.add(f"valves step (4 stacks, local PD, hysteresis), {vlabels[k]}", best, median=med, n=REPEATS, **kw)
+
+    # -- controllers ---------------------------------------------------------------
+    old_pid = load_base("agb_controller/agb_controller/pid.py", "pid_base")
+    old_lqr = load_base("agb_controller/agb_controller/lqr.py", "lqr_base", swap={"agb_controller.pid": old_pid})
+    from agb_controller.pid import build_controller
+    es = (np.random.default_rng(1).normal(0.0, 2e-6, (N, 2)))
+    el = es.tolist()
+    new_lqr = build_controller("lqr")
+    cp = load("controller")
+    ctrl = {"pid before": old_pid.build_controller("pid"), "pid after": build_controller("pid"),
+            "lqr before": old_lqr.StateFeedbackController(new_lqr.d, cp.floats("reference", 2), cp.float("sample_time"),
+                                                          cp.float("output_limit"),
+                                                          measurement_range=cp.float("measurement_range")),
+            "lqr after": new_lqr}
+    fns = {"pid before": lambda k: ctrl["pid before"].update(es[k]),
+           "pid after, update(array)": lambda k: ctrl["pid after"].update(es[k]),
+           "pid after, update2(floats)": lambda k: ctrl["pid after"].update2(*el[k]),
+           "lqr before": lambda k: ctrl["lqr before"].update(es[k]),
+           "lqr after, update2(floats)": lambda k: ctrl["lqr after"].update2(*el[k])}
+    t_ctrl = interleaved(fns)
+    for k, (best, med) in t_ctrl.items():
+        base = k.split(",")[0].replace(" after", " before")
+        kw = dict(floor=BUDGET, floor_label="the 200 us sample budget") if k == base else \
+            dict(floor=t_ctrl[base][0], floor_label="BEFORE of this run", ratio_label="x faster than BEFORE")
+        rep.add(f"controller {k}", best, median=med, n=REPEATS, **kw)
+
+    # -- one step of the cores, cumulative as the issue lists the options -------------------
+    b = t_plant["before"][0] + t_valve["before"][0] + t_ctrl["pid before"][0]
+    rows = [("BEFORE (plant + valves + PID update)", b),
+            ("+ plant as one preallocated product (numpy)",
+             t_plant["numpy"][0] + t_valve["before"][0] + t_ctrl["pid before"][0])]
+    if have_numba:
+        rows.append(("+ plant kernel compiled (numba)", t_plant["numba"][0] + t_valve["before"][0] + t_ctrl["pid before"][0]))
+        rows.append(("+ controller on floats (update2)", t_plant["numba"][0] + t_valve["before"][0]
+                     + t_ctrl["pid after, update2(floats)"][0]))
+        rows.append(("+ valves compiled (numba): AFTER", t_plant["numba"][0] + t_valve["numba"][0]
+                     + t_ctrl["pid after, update2(floats)"][0]))
+    else:
+        rows.append(("+ controller on floats (update2): AFTER without numba", t_plant["numpy"][0] + t_valve["numpy"][0]
+                     + t_ctrl["pid after, update2(floats)"][0]))
+    for label, sec in rows:
+        kw = dict(floor=BUDGET, floor_label="the 200 us sample budget")
+        if sec is not b:
+            kw = dict(floor=b, floor_label="BEFORE of this run", ratio_label="x faster than BEFORE")
+        rep.add(f"cores of one step: {label}", sec, **kw)
+    rep.note("cumulative: " + "; ".join(f"{lab} {sec * 1e6:.1f} us" for lab, sec in rows)
+             + f"; the 200 us budget -> {rows[-1][1] / BUDGET * 100:.0f} % of it")
     rep.note(f"CPU time of this thread (time.thread_time), best of {REPEATS} interleaved chunks of {CHUNK} steps; "
              f"load average at start {rep.load_start[0]:.2f}, now {os.getloadavg()[0]:.2f} (2 cores)")
     rep.emit()

@@ -50,7 +50,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from agb_controller.design_model import DesignModel, design_model
-from agb_controller.pid import StateGuard
+from agb_controller.pid import StateGuard, _sign
 from agb_plant_sim.params import Params, load
 
 __all__ = ["LQRDesign", "design_lqr", "design_from_params", "StateFeedbackController",
@@ -246,14 +246,69 @@ class StateFeedbackController(StateGuard):
         self.reset()
 
     def reset(self):
-        self.xh = np.zeros(self.F.shape[0])
-        self.zi = np.zeros(2)
-        self.u = np.zeros(2)
-        self.saturated = np.zeros(2, bool)
+        n = self.F.shape[0]
+        # the update's operand [x̂ (n), zi (2), u (2), y (2)], two buffers taken in turn
+        self._w, self._w_next = np.zeros(n + 6), np.zeros(n + 6)
+        self._ops_of = None
+        self._u = (0.0, 0.0)
+        self._sat = (False, False)
+
+    # state as views of the operand (the scheduled controller and bumpless assign them)
+    @property
+    def xh(self) -> np.ndarray:
+        """Observer state x̂ (n,) (a view, advanced in place)."""
+        return self._w[:self.F.shape[0]]
+
+    @xh.setter
+    def xh(self, value) -> None:
+        self._w[:self.F.shape[0]] = value
+
+    @property
+    def zi(self) -> np.ndarray:
+        """Error integral (2,) (a view)."""
+        n = self.F.shape[0]
+        return self._w[n:n + 2]
+
+    @zi.setter
+    def zi(self, value) -> None:
+        n = self.F.shape[0]
+        self._w[n:n + 2] = value
+
+    @property
+    def u(self) -> np.ndarray:
+        """Last applied (clamped) command [V]."""
+        return np.array(self._u)
+
+    @u.setter
+    def u(self, value) -> None:
+        a, b = np.asarray(value, float).reshape(2).tolist()
+        self._u = (a, b)
+
+    @property
+    def saturated(self) -> np.ndarray:
+        return np.array(self._sat)
+
+    @saturated.setter
+    def saturated(self, value) -> None:
+        a, b = np.asarray(value, bool).reshape(2).tolist()
+        self._sat = (a, b)
 
     @property
     def out(self) -> np.ndarray:
         return self.u
+
+    def _operators(self) -> tuple:
+        """``[-K, Ki, 0, 0]`` and ``[F - L C, 0, G, L]`` on the operand, the reference and
+        Ki as floats; rebuilt when a matrix is replaced (the scheduled controller)."""
+        o = self._ops_of
+        if o is None or o[0][0] is not self.F or o[0][1] is not self.G or o[0][2] is not self.C \
+                or o[0][3] is not self.K or o[0][4] is not self.Ki or o[0][5] is not self.L:
+            src = F, G, C, K, Ki, L = self.F, self.G, self.C, self.K, self.Ki, self.L
+            n = F.shape[0]
+            Mu = np.hstack([-K, Ki, np.zeros((2, 4))])
+            Mo = np.hstack([F - L @ C, np.zeros((n, 2)), G, L])
+            o = self._ops_of = (src, Mu, Mo, self.r.tolist(), Ki.tolist())
+        return o
 
     def bumpless(self, u_prev, e=None) -> None:
         """Start from the command ``u_prev`` of the controller this one replaces
@@ -270,21 +325,41 @@ class StateFeedbackController(StateGuard):
         self.u = u0
 
     def update(self, e) -> np.ndarray:
-        raw = -self.K @ self.xh + self.Ki @ self.zi          # u(k) does not use e(k)
-        if not self._finite(raw):
-            return self.u
-        self.saturated = np.abs(raw) > self.limit
-        u = np.clip(raw, -self.limit, self.limit)
-        self.u = u
-        if self._bad(e):
+        """Command (ux, uy) [V] for the error ``e`` = r - y (2 values, m)."""
+        ex, ey = e.tolist() if type(e) is np.ndarray else e
+        return np.array(self.update2(ex, ey))
+
+    def update2(self, ex: float, ey: float) -> tuple[float, float]:
+        """Command (ux, uy) [V] for the error (ex, ey) [m], on floats: u(k) = [-K, Ki] [x̂; zi]
+        and x̂(k+1) = (F - L C) x̂ + G u + L y, one product each on the preallocated operand
+        (the former code's F x̂ + G u + L (y - C x̂) regrouped: equal to round-off)."""
+        _, Mu, Mo, (r0, r1), ((k00, k01), (k10, k11)) = self._operators()
+        w, nxt = self._w, self._w_next
+        n = self.F.shape[0]
+        raw0, raw1 = np.dot(Mu, w).tolist()              # u(k) does not use e(k)
+        if not self._finite2(raw0, raw1):
+            return self._u
+        lim = self.limit
+        s0, s1 = abs(raw0) > lim, abs(raw1) > lim
+        u0, u1 = min(max(raw0, -lim), lim), min(max(raw1, -lim), lim)
+        self._sat, self._u = (s0, s1), (u0, u1)
+        w[n + 2] = u0
+        w[n + 3] = u1
+        if self._bad2(ex, ey):
             # a missing measurement: the observer predicts without correction, the
             # integral holds
-            self.xh = self.F @ self.xh + self.G @ u
-            return u
-        e = np.asarray(e, float)
-        y = self.r - e
-        self.xh = self.F @ self.xh + self.G @ u + self.L @ (y - self.C @ self.xh)
-        deeper = self.saturated & (np.sign(self.Ki @ e) == np.sign(raw))
-        if not np.any(deeper):
-            self.zi = self.zi + e
-        return u
+            nxt[:n] = self.F @ w[:n] + self.G @ w[n + 2:n + 4]
+            nxt[n:n + 2] = w[n:n + 2]
+        else:
+            w[n + 4] = r0 - ex
+            w[n + 5] = r1 - ey
+            np.dot(Mo, w, out=nxt[:n])
+            deeper = (s0 and _sign(k00 * ex + k01 * ey) == _sign(raw0)) or \
+                     (s1 and _sign(k10 * ex + k11 * ey) == _sign(raw1))
+            if deeper:
+                nxt[n:n + 2] = w[n:n + 2]
+            else:
+                nxt[n] = w[n] + ex
+                nxt[n + 1] = w[n + 1] + ey
+        self._w, self._w_next = nxt, w
+        return self._u

@@ -23,6 +23,12 @@ Bad input never reaches the state (every controller, also the LQR):
   state is reset to zero, the output is 0, ``resets`` counts it.
 
 The checks are plain float comparisons on ``tolist()`` values (no numpy ufunc).
+
+Hot path on floats (issue 10): ``update2(ex, ey) -> (ux, uy)`` runs the law on Python
+floats, the same operations in the same order as the former 2-element numpy code, so
+the results are bit-identical; ``update(e)`` wraps it (array in, array out). The
+state (``v``, ``i``, ``d``) is a list of two floats, ``out`` and ``saturated`` are
+built from the last floats when read.
 """
 from __future__ import annotations
 
@@ -52,6 +58,10 @@ class StateGuard:
         """True (and counted) if the error ``e`` (2 values, m) must not reach the state."""
         # Python floats: unpacking a numpy array makes numpy scalars, ~5x slower to compare
         ex, ey = e.tolist() if type(e) is np.ndarray else e
+        return self._bad2(ex, ey)
+
+    def _bad2(self, ex: float, ey: float) -> bool:
+        """:meth:`_bad` on the two components."""
         r = self.measurement_range
         if -r <= ex <= r and -r <= ey <= r:          # False for nan
             return False
@@ -63,24 +73,50 @@ class StateGuard:
     def _finite(self, u) -> bool:
         """False (state reset, counted) if the unclamped output ``u`` is not finite."""
         a, b = u.tolist()
+        return self._finite2(a, b)
+
+    def _finite2(self, a: float, b: float) -> bool:
+        """:meth:`_finite` on the two components."""
         if math.isfinite(a + b):
             return True
         self.resets += 1
-        self.last_fault = f"non-finite output {list(u)}: state reset"
+        self.last_fault = f"non-finite output {[a, b]}: state reset"
         self.reset()
         return False
+
+
+def _sign(x: float) -> int:
+    """np.sign on a finite float (-0.0 -> 0)."""
+    return (x > 0.0) - (x < 0.0)
 
 
 class _Base(StateGuard):
     def __init__(self, ts: float, limit: float, measurement_range: float = sys.float_info.max):
         self.ts, self.limit = ts, limit
         self._init_guard(measurement_range)
-        self.saturated = np.zeros(2, bool)
-        self.out = np.zeros(2)     # last output (held while inputs are rejected)
+        self._sat = (False, False)
+        self._u = (0.0, 0.0)       # last output (held while inputs are rejected)
 
-    def _clamp(self, u: np.ndarray) -> np.ndarray:
-        self.saturated = np.abs(u) > self.limit
-        return np.clip(u, -self.limit, self.limit)
+    @property
+    def out(self) -> np.ndarray:
+        """Last (clamped) output (ux, uy) [V]."""
+        return np.array(self._u)
+
+    @property
+    def saturated(self) -> np.ndarray:
+        """Channels whose unclamped output exceeded the limit at the last update."""
+        return np.array(self._sat)
+
+    def update(self, e) -> np.ndarray:
+        """Command (ux, uy) [V] for the error ``e`` = r - y (2 values, m)."""
+        ex, ey = e.tolist() if type(e) is np.ndarray else e
+        return np.array(self.update2(ex, ey))
+
+    def _clamp2(self, a: float, b: float) -> tuple[float, float]:
+        lim = self.limit
+        self._sat = (abs(a) > lim, abs(b) > lim)
+        self._u = (min(max(a, -lim), lim), min(max(b, -lim), lim))
+        return self._u
 
 
 class PController(_Base):
@@ -88,21 +124,28 @@ class PController(_Base):
         super().__init__(ts, limit, measurement_range)
         self.kp = np.asarray(kp, float)
         self.a = 2 * math.pi * cutoff_hz * ts
+        self._akp: tuple = (None, None)
         self.reset()
 
     def reset(self):
-        self.v = np.zeros(2)
-        self.out = np.zeros(2)
+        self.v = [0.0, 0.0]
+        self._u = (0.0, 0.0)
 
-    def update(self, e) -> np.ndarray:
-        if self._bad(e):
-            return self.out
-        v = (self.v + self.a * self.kp * np.asarray(e, float)) / (1 + self.a)
-        if not self._finite(v):
-            return self.out
-        self.v = v
-        self.out = self._clamp(v)
-        return self.out
+    def update2(self, ex: float, ey: float) -> tuple[float, float]:
+        """Command (ux, uy) [V] for the error (ex, ey) = r - y [m], on floats."""
+        if self._bad2(ex, ey):
+            return self._u
+        kp, akp = self._akp
+        if kp is not self.kp:                         # a Kp per channel, grouped as the array form groups it
+            self._akp = kp, akp = self.kp, (self.a * self.kp).tolist()
+        a1 = 1 + self.a
+        v0, v1 = self.v
+        v0 = (v0 + akp[0] * ex) / a1
+        v1 = (v1 + akp[1] * ey) / a1
+        if not self._finite2(v0, v1):
+            return self._u
+        self.v = [v0, v1]
+        return self._clamp2(v0, v1)
 
 
 class PIDController(_Base):
@@ -111,13 +154,23 @@ class PIDController(_Base):
         super().__init__(ts, limit, measurement_range)
         self.kp, self.ki, self.kd = (np.asarray(g, float) for g in (kp, ki, kd))
         self.wf = 2 * math.pi * cutoff_hz
+        self._gain_floats: tuple | None = None
         self.reset()
 
+    def _gains(self) -> tuple:
+        """(kp, ki Ts, kd wf, ki, 1 + wf Ts) as floats per channel, grouped as the array
+        form groups them; recomputed when a gain array is replaced (a runtime change)."""
+        g = self._gain_floats
+        if g is None or g[0] is not self.kp or g[1] is not self.ki or g[2] is not self.kd:
+            g = self._gain_floats = (self.kp, self.ki, self.kd, self.kp.tolist(), (self.ki * self.ts).tolist(),
+                                     (self.kd * self.wf).tolist(), self.ki.tolist(), 1 + self.wf * self.ts)
+        return g
+
     def reset(self):
-        self.i = np.zeros(2)
-        self.d = np.zeros(2)
+        self.i = [0.0, 0.0]
+        self.d = [0.0, 0.0]
         self.e_prev = None
-        self.out = np.zeros(2)
+        self._u = (0.0, 0.0)
 
     def bumpless(self, u_prev, e=None) -> None:
         """Start from the command ``u_prev`` of the controller this one replaces
@@ -129,38 +182,50 @@ class PIDController(_Base):
             return
         ok = e is not None and np.all(np.isfinite(e)) and np.all(np.abs(e) <= self.measurement_range)
         e = np.asarray(e, float).reshape(2) if ok else np.zeros(2)
-        self.e_prev = e if ok else None
-        self.i = u0 - self.kp * e
-        self.out = u0
+        self.e_prev = tuple(e.tolist()) if ok else None
+        self.i = (u0 - self.kp * e).tolist()
+        self._u = tuple(u0.tolist())
 
-    def update(self, e) -> np.ndarray:
-        if self._bad(e):
-            return self.out
-        e = np.asarray(e, float)
-        de = np.zeros(2) if self.e_prev is None else e - self.e_prev
-        self.e_prev = e
-        self.d = (self.d + self.kd * self.wf * de) / (1 + self.wf * self.ts)
-        i_new = self.i + self.ki * self.ts * e
-        u = self.kp * e + i_new + self.d
+    def update2(self, ex: float, ey: float) -> tuple[float, float]:
+        """Command (ux, uy) [V] for the error (ex, ey) = r - y [m], on floats (the
+        operations of the former array code, channel by channel: bit-identical)."""
+        if self._bad2(ex, ey):
+            return self._u
+        _, _, _, kp, kits, kdwf, ki, den = self._gains()
+        ep = self.e_prev
+        if ep is None:
+            de0 = de1 = 0.0
+        else:
+            de0, de1 = ex - ep[0], ey - ep[1]
+        self.e_prev = (ex, ey)
+        d0 = (self.d[0] + kdwf[0] * de0) / den
+        d1 = (self.d[1] + kdwf[1] * de1) / den
+        self.d = [d0, d1]
+        i0, i1 = self.i
+        n0, n1 = i0 + kits[0] * ex, i1 + kits[1] * ey
+        u0, u1 = kp[0] * ex + n0 + d0, kp[1] * ey + n1 + d1
         # conditional integration: keep the old integral where the new one
         # would push an already saturated output further out
-        deeper = (np.abs(u) > self.limit) & (np.sign(u) == np.sign(self.ki * e))
-        self.i = np.where(deeper, self.i, i_new)
-        u = self.kp * e + self.i + self.d
-        if not self._finite(u):
-            return self.out
-        self.out = self._clamp(u)
-        return self.out
+        lim = self.limit
+        if not (abs(u0) > lim and _sign(u0) == _sign(ki[0] * ex)):
+            i0 = n0
+        if not (abs(u1) > lim and _sign(u1) == _sign(ki[1] * ey)):
+            i1 = n1
+        self.i = [i0, i1]
+        u0, u1 = kp[0] * ex + i0 + d0, kp[1] * ey + i1 + d1
+        if not self._finite2(u0, u1):
+            return self._u
+        return self._clamp2(u0, u1)
 
 
 class _Off(_Base):
     def reset(self):
         pass
 
-    def update(self, e) -> np.ndarray:
-        self._bad(e)                    # counted like the others; the output is 0 anyway
-        self.saturated = np.zeros(2, bool)
-        return np.zeros(2)
+    def update2(self, ex: float, ey: float) -> tuple[float, float]:
+        self._bad2(ex, ey)              # counted like the others; the output is 0 anyway
+        self._sat = (False, False)
+        return (0.0, 0.0)
 
 
 def build_controller(mode: str, params: Params | None = None):

@@ -75,6 +75,13 @@ The bearing model's Cd(u) sees an effective voltage per injector
     u_eff = 10 V × extension / travel  (0 V fully open … 10 V closed),
 i.e. the voltage that would produce the actual extension on a hysteresis-free
 linear stack; Cd falls linearly to 0 at u_eff = 10 V.
+
+Compiled path (issue 10): with numba importable (``agb_common.jit``; ``AGB_NUMBA=0``
+disables it) :class:`FourValves` with static stacks runs one command (pairing, local
+PD, hysteresis, the published state) as one compiled call instead of about forty
+numpy operations; the same arithmetic per stack, the play operators' weighted sum
+in index order (the numpy path's BLAS product may group it otherwise): equal to the
+numpy path to 1e-12 (``tests/test_piezo_valve.py``). The numpy path is the fallback.
 """
 from __future__ import annotations
 
@@ -85,6 +92,8 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 from numpy.typing import ArrayLike
+
+from agb_common import jit
 
 if TYPE_CHECKING:
     from agb_common.params import Params
@@ -345,6 +354,73 @@ class ValveStateData:
     uy: float = 0.0
 
 
+def _four_valves_kernel_py(pv: np.ndarray, r: np.ndarray, wh: np.ndarray, z: np.ndarray, xpd: np.ndarray,
+                           ext: np.ndarray, volt: np.ndarray, ux: float, uy: float, spc: int,
+                           out: np.ndarray, sat: np.ndarray) -> bool:
+    """One command of :class:`FourValves` (static stacks), compiled by numba: the
+    arithmetic of ``commands``, ``PiezoStacks.step`` (``DiscretePD.step``,
+    ``PIHysteresis.step``) and ``FourValves.state``, per stack. ``pv``: bias, u_max,
+    kp, kd, N, Ts, feedforward, pd_enabled, sensor gain, a0, c, travel, gap0. State
+    (z, xpd, ext, volt) in place; ``out`` rows: position, gap, voltage, command, u_eff,
+    pd_state; ``sat`` the saturation flags. Returns False (outputs not written) if the
+    extension or voltage is not finite (the caller resets, as ``state`` does)."""
+    bias = pv[0]
+    umax = pv[1]
+    kp = pv[2]
+    kd = pv[3]
+    nf = pv[4]
+    ts = pv[5]
+    ff = pv[6] != 0.0
+    pd_on = pv[7] != 0.0
+    gain = pv[8]
+    a0 = pv[9]
+    c = pv[10]
+    travel = pv[11]
+    gap0 = pv[12]
+    m = r.shape[0]
+    for j in range(4):
+        if j == 0:
+            raw = bias + ux
+        elif j == 1:
+            raw = bias - ux
+        elif j == 2:
+            raw = bias + uy
+        else:
+            raw = bias - uy
+        sat[j] = raw < 0.0 or raw > umax
+        out[3, j] = min(max(raw, 0.0), umax)
+    for _ in range(spc):
+        for j in range(4):
+            ref = out[3, j]
+            if pd_on:
+                e = ref - gain * ext[j]
+                ud = nf * (kd * e - xpd[j])
+                xpd[j] = xpd[j] + ts * ud
+                v = (ref if ff else 0.0) + kp * e + ud
+            else:
+                v = ref
+            v = min(max(v, 0.0), umax)
+            vc = min(max(v, 0.0), umax)
+            acc = 0.0
+            for q in range(m):
+                zq = max(vc - r[q], min(vc + r[q], z[j, q]))
+                z[j, q] = zq
+                acc += (zq - r[q]) * wh[q]
+            ext[j] = min(max(a0 * vc + c * acc, 0.0), travel)
+            volt[j] = v
+    for j in range(4):
+        if not (math.isfinite(ext[j]) and math.isfinite(volt[j])):
+            return False
+    for j in range(4):
+        pos = min(max(ext[j], 0.0), travel)
+        out[0, j] = pos
+        out[1, j] = min(max(gap0 - pos, 0.0), gap0)
+        out[2, j] = volt[j]
+        out[4, j] = umax * pos / travel
+        out[5, j] = xpd[j]
+    return True
+
+
 class _ValveBank:
     """Command handling shared by the valve models: ``step(ux, uy)``.
 
@@ -398,12 +474,42 @@ class FourValves(_ValveBank):
     (default 1 × 0.2 ms: the valve runs at the controller rate).
     """
 
-    def __init__(self, prm: ValveParams | None = None, steps_per_command: int = 1):
+    def __init__(self, prm: ValveParams | None = None, steps_per_command: int = 1,
+                 compiled: bool | None = None):
         super().__init__(prm)
         if steps_per_command < 1:
             raise ValueError("steps_per_command must be >= 1")
         self.steps_per_command = int(steps_per_command)
         self.stacks = PiezoStacks(self.prm, 4)
+        # the compiled command (static stacks only; ``compiled``: None auto, True/False force)
+        kernel = None
+        if self.prm.dynamics == "static":
+            kernel = jit.compiled(_four_valves_kernel_py, "four_valves", required=compiled)
+        elif compiled:
+            raise ValueError("the compiled valve kernel models static stacks only (stack.dynamics: static)")
+        self._kernel = kernel
+        #: True when commands run the compiled kernel (numba), False on the numpy path
+        self.compiled = kernel is not None
+        if kernel is not None:
+            h, q = self.stacks.hyst, self.prm
+            self._pv = np.array([q.bias, q.u_max, q.kp, q.kd, q.derivative_filter, q.sample_time,
+                                 float(q.reference_feedforward), float(q.pd_enabled), self.stacks.sensor_gain,
+                                 h.a0, h.c, q.travel, q.gap0])
+
+    def step(self, ux: float, uy: float) -> ValveStateData:
+        if self._kernel is None:
+            return super().step(ux, uy)
+        ux_f, uy_f, rejected = self._accept(ux, uy)
+        st = self.stacks
+        out = np.empty((6, 4))
+        sat = np.empty(4, dtype=bool)
+        if not self._kernel(self._pv, st.hyst.r, st.hyst.w_hat, st.hyst.z, st.pd.x, st.extension, st.voltage,
+                            ux_f, uy_f, self.steps_per_command, out, sat):
+            cmd, sat = self.commands(ux_f, uy_f)
+            return self.state(cmd, sat, rejected, ux_f, uy_f)      # resets the stacks
+        return ValveStateData(position=out[0], gap=out[1], voltage=out[2], command=out[3], saturated=sat,
+                              u_eff=out[4], pd_state=out[5], rejected_commands=self.rejected_commands,
+                              rejected=rejected, ux=ux_f, uy=uy_f)
 
     @classmethod
     def from_params(cls, p: Params, steps_per_command: int | None = None) -> FourValves:

@@ -237,6 +237,11 @@ class PlantSimulation:
                 self.touchdown = True
         return self.measurement()
 
+    def measure(self) -> tuple[int, float, float, float, float]:
+        """``measurement()`` as a tuple of Python numbers: (step, x, y, omega, angle)."""
+        x, y = self.y.tolist()
+        return self.k, x, y, self.omega, self.angle
+
     def measurement(self) -> dict[str, Any]:
         y = self.y
         return {"step": self.k, "x": float(y[0]), "y": float(y[1]),
