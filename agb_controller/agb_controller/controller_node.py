@@ -59,10 +59,6 @@ _DISP, _SPEED, _CMD = codec("DiscDisplacement"), codec("RotorSpeed"), codec("Val
 _QDD = struct.Struct("<Qdd")
 _CMD_BODY = struct.Struct("<QddQQQ")             # ValveCommand after its header: step, ux, uy, tag
 _ZEROS = bytes(8)
-#: bounds of a gain changed at run time (both channels): far beyond any gain of controller.yaml
-#: (|kp| <= 0.34e6 V/m, |ki| <= 700 V/(m s), kd <= 125 V s/m), so only a slip (a missing exponent,
-#: an extra factor of 1e3) or a non-number is refused
-GAIN_LIMITS = {"kp": (-1e7, 1e7), "ki": (-1e6, 1e6), "kd": (-1e4, 1e4)}
 
 
 #: the controller's health on /diagnostics (diagnostics.py)
@@ -85,9 +81,8 @@ class ControllerNode(Node):
                    for g in ("kp", "ki", "kd")}
         runtime["p.kp"] = partial(self._set_gain, "p", "kp")
         runtime["watchdog"] = self._set_watchdog
-        limits = {k: GAIN_LIMITS[k.split(".")[1]] for k in runtime if "." in k}
-        limits["watchdog"] = (1e-3, 60.0)
-        self.params = load_node_params(self, "controller", runtime=runtime, exclude=("mode",), limits=limits)
+        # units and ranges (gains, watchdog) from controller.yaml's [unit] {range: reason} tags
+        self.params = load_node_params(self, "controller", runtime=runtime, exclude=("mode",))
         self.watchdog = self.params.float("watchdog", positive=True)
         self.reference = np.array(self.params.floats("reference", 2))
         self.mode = ""
@@ -98,7 +93,8 @@ class ControllerNode(Node):
             Spec("mode", self.params.str("mode", choices=MODES), "controller mode (default: controller.yaml)",
                  choices=MODES, runtime="_set_mode"),
             Spec("status_every", 50, "publish controller_status every this many measurements (0: only on "
-                 "watchdog changes)", lo=0, hi=10**6, runtime="_set_status_every")])
+                 "watchdog changes)", unit="-", lo=0, hi=10**6, runtime="_set_status_every",
+                 why="a count of measurements; 1e6 = 200 s at 5 kHz (chosen)")])
         self._set_mode(v["mode"])
         self.status_every = v["status_every"]
         self.rejected = self.duplicates = self.stale = self.refused = 0
@@ -147,8 +143,9 @@ class ControllerNode(Node):
         ctrl = build_controller(mode, self.params)   # raises ValueError for unknown modes
         if hasattr(ctrl, "set_speed"):
             ctrl.set_speed(self.omega)
-        if hasattr(ctrl, "bumpless") and np.any(self.u != 0):
-            ctrl.bumpless(self.u, self.e_last)       # bumpless switch: start from the last command
+        if hasattr(ctrl, "bumpless") and np.any(np.asarray(self.u) != 0):
+            # bumpless switch: start from the last command
+            ctrl.bumpless(np.asarray(self.u, float), None if self.e_last is None else np.asarray(self.e_last, float))
         self.ctrl, self.mode = ctrl, mode
 
     def _on_speed(self, msg: RotorSpeed) -> None:
@@ -261,8 +258,10 @@ class ControllerNode(Node):
             self.last_seen = time.monotonic()
         else:
             faults = self.ctrl.rejected + self.ctrl.resets      # the core's own input checks
-            self.e_last = self.reference - np.array([x, yy])
-            self.u = self.ctrl.update(self.e_last)
+            r = self.reference
+            self.e_last = ex, ey = float(r[0]) - x, float(r[1]) - yy     # = reference - y, on floats
+            update2 = getattr(self.ctrl, "update2", None)
+            self.u = update2(ex, ey) if update2 is not None else self.ctrl.update(np.array(self.e_last))
             if self.ctrl.rejected + self.ctrl.resets != faults:
                 self.rejected += 1
                 self.diagnostics.update()

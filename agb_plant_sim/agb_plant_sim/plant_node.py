@@ -84,25 +84,34 @@ _DISP, _SPEED, _BEARING = codec("DiscDisplacement"), codec("RotorSpeed"), codec(
 _STATE, _CMD = codec("ValveState"), codec("ValveCommand")
 _U_EFF = struct.Struct("<Q128x4d")    # ValveState: step, 4 arrays of 4 float64, effective_voltage
 _QDD = struct.Struct("<Qdd")
+#: the external force of a step without a hammer pulse (read-only: the cores only read it)
+_NO_FORCE = np.zeros(2)
+_NO_FORCE.setflags(write=False)
 _CLOCK = struct.Struct("<4siI")                 # rosgraph_msgs/Clock: builtin_interfaces/Time
 #: how often the plant asks whether its clock topic has readers [s of wall time]
 CLOCK_READERS_CHECK = 0.1
 
 PARAMS = [
     Spec("lockstep", True, "wait for the loop input of each step (false: free-run)"),
-    Spec("command_timeout", 0.5, "wall time to wait for the input of a step before going degraded [s]",
-         lo=0.0, lo_open=True, hi=60.0, runtime="_set_timeout"),
-    Spec("duration", 0.0, "stop after this much simulated time, 0 = run until stopped [s]",
-         lo=0.0, hi=1e6, runtime="_set_duration"),
+    Spec("command_timeout", 0.5, "wall time to wait for the input of a step before going degraded",
+         unit="s", lo=0.0, lo_open=True, hi=60.0, runtime="_set_timeout",
+         why="a wait; beyond a minute a lost peer is not noticed (chosen)"),
+    Spec("duration", 0.0, "stop after this much simulated time, 0 = run until stopped",
+         unit="s", lo=0.0, hi=1e6, runtime="_set_duration", why="a duration; 1e6 s = 5e9 steps (chosen)"),
     Spec("input_hold", 0.05, "simulated time the last input is held while the input is lost, then the "
-         "valves go to the bias [s]", lo=0.0, hi=1e3, runtime="_set_input_hold"),
-    Spec("clock_every", 5, "publish the simulated time every this many steps (0: never)", lo=0, hi=10**6),
+         "valves go to the bias", unit="s", lo=0.0, hi=1e3, runtime="_set_input_hold",
+         why="a duration; holding a lost input longer than 1,000 s is no safety net (chosen)"),
+    Spec("clock_every", 5, "publish the simulated time every this many steps (0: never)", unit="-",
+         lo=0, hi=10**6, why="a count of steps; 1e6 = 200 s at 5 kHz (chosen)"),
     Spec("clock_topic", "clock", "topic of the simulated time (relative: namespaced, one clock per plant)"),
-    Spec("bearing_every", 5, "publish bearing_state every this many steps (0: never)", lo=0, hi=10**6),
-    Spec("status_every", 250, "publish plant_status every this many steps (and on every change)",
-         lo=1, hi=10**7),
-    Spec("steps_per_tick", 5, "samples per tick when free-running or degraded", lo=1, hi=10**4),
-    Spec("tick", 0.001, "timer period of the free-run / degraded stepping [s]", lo=1e-4, hi=1.0),
+    Spec("bearing_every", 5, "publish bearing_state every this many steps (0: never)", unit="-",
+         lo=0, hi=10**6, why="a count of steps; 1e6 = 200 s at 5 kHz (chosen)"),
+    Spec("status_every", 250, "publish plant_status every this many steps (and on every change)", unit="-",
+         lo=1, hi=10**7, why="a count of steps, one at least; 1e7 = 2,000 s at 5 kHz (chosen)"),
+    Spec("steps_per_tick", 5, "samples per tick when free-running or degraded", unit="-", lo=1, hi=10**4,
+         why="a count, one at least; 1e4 steps of 0.2 ms = 2 s of simulation per tick (chosen)"),
+    Spec("tick", 0.001, "timer period of the free-run / degraded stepping", unit="s", lo=1e-4, hi=1.0,
+         why="a timer period: 0.1 ms is below the executor's reach, 1 s a stalled rig (chosen)"),
     Spec("wait_for", [""], "roles that must be ready before step 0 (runup, recorder)", choices=ROLES),
     Spec("wait_for_speed", False, "do not step before the first speed command (a run-up's start)"),
 ]
@@ -192,6 +201,8 @@ class PlantNode(Node):
         self._pack_bearing = _BEARING.packer(b"gas_bearing")
         self._publish_clock = self.pub_clock.publish
         self.on_done = None                        # called once when the run reaches its duration
+        measure = getattr(self.sim, "measure", None)            # (step, x, y, omega, angle) on floats
+        self._measure = measure if measure is not None else self._measurement_tuple
         #: wall and process CPU time [s] at the first step and at the end: [wall0, cpu0, wall1, cpu1]
         self.stepping: list | None = None
         # who may hit the disc (trigger_impact, impact): the paired run-up node, an allowed
@@ -432,12 +443,12 @@ class PlantNode(Node):
     # -- stepping ----------------------------------------------------------------------
     def _external_force(self) -> np.ndarray:
         if self.impact is None:
-            return np.zeros(2)
+            return _NO_FORCE
         k0, n, peak = self.impact
         i = self.sim.k - k0
         if i >= n:
             self.impact = None
-            return np.zeros(2)
+            return _NO_FORCE
         return peak * math.sin(math.pi * (i + 0.5) / n)     # half-sine hammer pulse
 
     def _advance(self, steps: int, fresh: bool = False) -> None:
@@ -553,13 +564,12 @@ class PlantNode(Node):
         """The measurement of step k as raw CDR (loop_codec): speed, displacement, every
         ``clock_every`` steps the clock (only while it has readers), every ``bearing_every``
         steps the bearing state. Same values and stamps as the message objects had."""
-        m = self.sim.measurement()
-        k = m["step"]
+        k, x, y, omega, angle = self._measure()
         sec, ns = stamp_parts(k * self.dt)
         tag = self.link.tag
         sender, session = tag.sender, tag.session
-        self._send_speed(self._pack_speed(sec, ns, k, m["omega"], m["angle"], sender, session, 0))
-        self._send_disp(self._pack_disp(sec, ns, k, m["x"], m["y"], sender, session, 0))
+        self._send_speed(self._pack_speed(sec, ns, k, omega, angle, sender, session, 0))
+        self._send_disp(self._pack_disp(sec, ns, k, x, y, sender, session, 0))
         if self.clock_every > 0 and k % self.clock_every == 0:
             now = time.monotonic()
             if now >= self._clock_check:           # a rcl call: asked at most every CLOCK_READERS_CHECK s
@@ -574,6 +584,10 @@ class PlantNode(Node):
                     sec, ns, k, b["ex"], b["ey"], b["fx"], b["fy"], b["eccentricity_ratio"], b["touchdown"],
                     b["contact"], b["contact_force"], b["friction_force"], b["contact_force_peak"],
                     b["contact_events"], sender, session, 0))
+
+    def _measurement_tuple(self) -> tuple:
+        m = self.sim.measurement()
+        return m["step"], m["x"], m["y"], m["omega"], m["angle"]
 
     def _pending(self) -> None:
         """Speed commands that came before their run-up node's announcement:
