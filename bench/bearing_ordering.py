@@ -36,7 +36,7 @@ def one(grid: str, lam: float, ordering: str) -> dict:
     import numpy as np
 
     from agb_plant_sim.bearing import GasBearing
-    from agb_plant_sim.params import load
+    from agb_common.params import load
 
     nt, nz = (int(v) for v in grid.split("x"))
     gb = GasBearing(load("bearing", {"grid.n_theta": nt, "grid.n_z": nz}))

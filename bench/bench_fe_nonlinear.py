@@ -36,7 +36,7 @@ TS = 2e-4
 
 def core_step(overrides, rpm, n, repeats=3):
     """(best wall, best CPU) seconds per PlantSimulation.step at ``rpm`` after a warm-up."""
-    from agb_plant_sim.params import load
+    from agb_common.params import load
     from agb_plant_sim.plant import PlantSimulation
     sim = PlantSimulation(load("plant", overrides))
     om = rpm * math.pi / 30
@@ -60,7 +60,7 @@ def core_step(overrides, rpm, n, repeats=3):
 def coarse_grid_error(rep):
     """Equilibrium, K, D: coarse vs production grid (4 bar, 5 V, the weight share)."""
     from agb_plant_sim.bearing import GasBearing
-    from agb_plant_sim.params import load
+    from agb_common.params import load
     from agb_plant_sim.rotor.rig import build_rig, gas_bearing_static_load
     W = gas_bearing_static_load(build_rig(load("rotor")))
     c = load("plant").section("fe_nonlinear.coarse_grid")
@@ -87,7 +87,7 @@ def coarse_grid_error(rep):
 
 def unbalance_error(rep, rpm=7500.0, n=1500):
     """Disc 1X amplitude at ``rpm`` (plant.yaml's unbalance), coarse vs production grid."""
-    from agb_plant_sim.params import load
+    from agb_common.params import load
     from agb_plant_sim.plant import PlantSimulation
     amps = []
     for grid in ("production", "coarse"):

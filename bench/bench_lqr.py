@@ -44,7 +44,7 @@ def main():
     t_import = time.perf_counter() - t0
     from agb_controller import design_model as dmod
     from agb_controller.lqr import StateFeedbackController, design_lqr
-    from agb_plant_sim.params import load
+    from agb_common.params import load
 
     plant = load("plant")
 

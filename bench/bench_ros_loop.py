@@ -38,7 +38,7 @@ TS = 2e-4          # [s] the rig's sample time (plant.yaml step.dt)
 
 def core_step_s(model, n=5000):
     """(wall, CPU) time per PlantSimulation.step."""
-    from agb_plant_sim.params import load
+    from agb_common.params import load
     from agb_plant_sim.plant import PlantSimulation
     sim = PlantSimulation(load("plant", [f"model={model}"]))
     sim.set_speed(700.0)
@@ -85,7 +85,8 @@ def pingpong_s(hops: int, executor: str, trips: int = 3000, warm: int = 200):
     from rclpy.node import Node
 
     from agb_msgs.msg import DiscDisplacement, ValveCommand, ValveState
-    from agb_plant_sim.ros_common import STREAM_PUB, STREAM_SUB, make_executor
+    from agb_common.qos import STREAM_PUB, STREAM_SUB
+    from agb_common.ros_common import make_executor
 
     types = [DiscDisplacement, ValveCommand, ValveState][:hops] if hops >= 2 else None
     os.environ["AGB_EXECUTOR"] = executor
@@ -149,7 +150,7 @@ def rt(step_s: float) -> str:
 
 def main():
     rep = Report("ros_loop")
-    from agb_plant_sim.params import load
+    from agb_common.params import load
     valves = load("plant").str("loop.valves")
     hops = 3 if valves == "node" else 2
     print(f"load average {os.getloadavg()[0]:.2f}; loop.valves = {valves}: {hops} hops per step")

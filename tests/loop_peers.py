@@ -11,7 +11,7 @@ from __future__ import annotations
 from rclpy.node import Node
 
 from agb_common.loop_link import LoopLink, new_id
-from agb_plant_sim.ros_common import STREAM_PUB, STREAM_SUB
+from agb_common.qos import STREAM_PUB, STREAM_SUB
 
 __all__ = ["FakePeer", "new_id", "wait_paired"]
 

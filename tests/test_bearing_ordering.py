@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 
 from agb_plant_sim.bearing import GasBearing
-from agb_plant_sim.params import load
+from agb_common.params import load
 
 E = (8e-6, -3e-6)
 

@@ -13,7 +13,7 @@ from pathlib import Path
 PACKAGES = ("agb_common", "agb_plant_sim", "agb_controller", "agb_identification", "agb_tools")
 
 #: modules that are the ROS layer by design (besides every ``*_node`` module)
-ROS_LAYER = {"agb_common.loop_link", "agb_plant_sim.loop_link", "agb_plant_sim.ros_common", "agb_common.ros_common", "agb_common.qos"}
+ROS_LAYER = {"agb_common.loop_link", "agb_common.ros_common", "agb_common.qos"}
 
 PROBE = r"""
 import importlib, importlib.util, json, pkgutil, sys

@@ -13,8 +13,8 @@ from scipy.linalg import expm
 from agb_plant_sim.bearing import GasBearing, rpm_to_rad
 from agb_plant_sim.bearing.transient import FilmStepper, TransientFilm, bdf_weights
 from agb_plant_sim.contact import SleeveContact
-from agb_plant_sim.discretize import polynomial_hold
-from agb_plant_sim.params import load
+from agb_common.discretize import polynomial_hold
+from agb_common.params import load
 
 COARSE = ["fe_nonlinear.film_grid=coarse"]
 
@@ -214,7 +214,7 @@ def test_small_unbalance_response_equals_fe_linear(production_plant, linear_plan
 def _asynchronous_reference(pl, rpm, f_hz, F):
     """Periodic state of the linear FE model whose film has Lund's K, D at the excitation
     frequency (not at the spin speed, as fe_linear), ZOH at Ts."""
-    from agb_plant_sim.discretize import zoh
+    from agb_common.discretize import zoh
     from agb_plant_sim.rotor.rig import state_space
     om, w = rpm_to_rad(rpm), 2 * np.pi * f_hz
     e = pl.equilibrium(om)

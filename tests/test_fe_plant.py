@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from agb_plant_sim.params import load
+from agb_common.params import load
 from agb_plant_sim.plant import PlantSimulation
 from agb_plant_sim.rotor import unbalance_response
 from agb_plant_sim.rotor.rig import with_gas_bearing

@@ -10,7 +10,7 @@ import pytest
 
 from agb_controller.frf import closed_loop_frf, p_controller_tf, valve_tf
 from agb_controller.pid import PController
-from agb_plant_sim.params import load
+from agb_common.params import load
 from agb_plant_sim.plant import PlantSimulation
 
 J3 = ["fe_linear.bearing_overrides=['injection.supply_pressure=7.0e5']"]

@@ -184,7 +184,7 @@ def test_stream_pipeline_at_speed_with_runout():
 
 @pytest.fixture(scope="module")
 def fe_sim():
-    from agb_plant_sim.params import load
+    from agb_common.params import load
     from agb_plant_sim.plant import PlantSimulation
     # ideal valves: with a zero command the valves add nothing to the open-loop
     # dynamics, and the model builds faster
@@ -327,7 +327,7 @@ def test_missing_samples_fit_on_the_complete_windows():
 def test_identification_config_ranges():
     """identification.yaml values are checked when loaded: one line naming the key."""
     from agb_identification.config import IdentificationConfig
-    from agb_plant_sim.params import ParamError, load
+    from agb_common.params import ParamError, load
 
     cfg = IdentificationConfig.from_params(load("identification"), dt=2e-4, gap=36e-6)
     assert cfg.dt == 2e-4 and cfg.window == 0.2 and cfg.limits.displacement == 1e-3

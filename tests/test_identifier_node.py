@@ -122,7 +122,7 @@ def test_with_plant_node_and_trigger_impact(executor, ros_context):
     to 1e-4 of the plant's own eigenvalues."""
     from agb_identification.identifier_node import IdentifierNode
     from agb_plant_sim.plant import equivalent_2dof
-    from agb_plant_sim.params import load
+    from agb_common.params import load
     from agb_plant_sim.plant_node import PlantNode
     ov = ["model=equivalent_2dof", "equivalent_2dof.damping_ratio_x=0.05",
           "equivalent_2dof.damping_ratio_y=0.05"]

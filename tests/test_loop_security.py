@@ -224,7 +224,7 @@ def test_unauthenticated_impact_topic_takes_only_the_paired_runup_or_allowed_cal
 
     from agb_msgs.msg import ImpactForce, LoopTag
     from agb_plant_sim.plant_node import PlantNode
-    from agb_plant_sim.ros_common import EVENT_PUB
+    from agb_common.qos import EVENT_PUB
     from loop_peers import FakePeer
     plant = PlantNode(context=ros_context, namespace="/imp", parameter_overrides=[
         Parameter("overrides", value=["model=equivalent_2dof"]), Parameter("lockstep", value=False),

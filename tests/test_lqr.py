@@ -17,7 +17,7 @@ from agb_controller.lqr import (StateFeedbackController, augmented, closed_loop_
                                 full_closed_loop_matrix)
 from agb_controller.pid import MODES, build_controller
 from agb_controller.root_locus import first_modes, pd_matrix, root_locus
-from agb_plant_sim.params import load
+from agb_common.params import load
 
 
 @pytest.fixture(scope="module")

@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 from agb_controller import margins as M
-from agb_plant_sim.params import load
+from agb_common.params import load
 
 TS = 2e-4
 

@@ -3,8 +3,8 @@ other one way (agb_common at the bottom, imports no other agb package), no
 package imports another's private module or name, and no package reads
 another's parameter file by its short name (``load("agb_plant_sim:plant")``,
 not ``load("plant")``, outside agb_plant_sim). ``scripts/import_graph.py``
-prints the graph. Plus the registration of the config folders and the shims
-left at the old paths."""
+prints the graph. Plus the registration of the config folders, and one home
+for each module moved into agb_common."""
 from __future__ import annotations
 
 import importlib.util
@@ -70,42 +70,18 @@ def test_qualified_and_short_names_load_the_same_calibrated_values() -> None:
         assert (raw.to_dict() != a.to_dict()) == (f in touched), f
 
 
-def test_old_paths_still_work() -> None:
-    """Re-export shims for branches written against the old layout."""
-    from agb_common import discretize, params
-    from agb_plant_sim import calibration
-    from agb_plant_sim import discretize as old_d
-    from agb_plant_sim import params as old_p
-
-    assert old_p.load is params.load and old_p.Params is params.Params and old_p.ParamError is params.ParamError
-    assert old_p.active_calibration is calibration.active_calibration
-    assert old_p._calibration_doc is calibration.calibration_doc
-    assert old_d.zoh is discretize.zoh and old_d.polynomial_hold is discretize.polynomial_hold
+#: modules moved from agb_plant_sim into agb_common (issue 13)
+MOVED = ("params", "discretize", "ros_common", "loop_link", "loop_auth", "diagnostics")
 
 
-@pytest.mark.ros
-def test_old_ros_common_path_still_works() -> None:
-    from agb_common import qos, ros_common
-    from agb_plant_sim import ros_common as old
-
-    assert old.STREAM_SUB is qos.STREAM_SUB and old.run_node is ros_common.run_node
-    assert old._one_line is ros_common._one_line                 # module __getattr__ forwards the rest
-
-
-@pytest.mark.ros
-def test_old_loop_paths_still_work() -> None:
-    """loop_link, loop_auth, diagnostics moved to agb_common (issue 13): same objects at the old paths."""
-    from agb_common import diagnostics, loop_auth, loop_link
-    from agb_plant_sim import diagnostics as old_diag
-    from agb_plant_sim import loop_auth as old_auth
-    from agb_plant_sim import loop_link as old_link
-
-    assert old_link.LoopLink is loop_link.LoopLink and old_link.CallGuard is loop_link.CallGuard
-    assert old_link._fqn is loop_link._fqn                       # module __getattr__ forwards the privates
-    assert old_auth.LoopAuth is loop_auth.LoopAuth and old_auth.sign_request is loop_auth.sign_request
-    assert old_auth._HEAD is loop_auth._HEAD
-    assert old_diag.Diagnostics is diagnostics.Diagnostics and old_diag.WARN == diagnostics.WARN
-    assert old_diag._text is diagnostics._text
+def test_moved_modules_have_one_home() -> None:
+    """The re-export shims left at ``agb_plant_sim.<name>`` while other branches
+    caught up are gone (nothing imports them any more): one path per module."""
+    for name in MOVED:
+        assert (ROOT / "agb_common" / "agb_common" / f"{name}.py").is_file(), name
+        assert not (ROOT / "agb_plant_sim" / "agb_plant_sim" / f"{name}.py").exists(), name
+        assert importlib.util.find_spec(f"agb_plant_sim.{name}") is None, name
+        assert importlib.util.find_spec(f"agb_common.{name}") is not None, name
 
 
 def test_import_graph_script_runs() -> None:

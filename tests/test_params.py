@@ -7,7 +7,7 @@ import sys
 
 import pytest
 
-from agb_plant_sim.params import ParamError, load
+from agb_common.params import ParamError, load
 
 
 def test_override_and_typed_access():

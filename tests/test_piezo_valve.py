@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from agb_plant_sim.params import ParamError, load
+from agb_common.params import ParamError, load
 from agb_plant_sim.piezo_valve import (
     DiscretePD, FourValves, PIHysteresis, PiezoStacks, ValveParams,
     hysteresis_width, literal_pd_matrix, staircase_levels, staircase_response)

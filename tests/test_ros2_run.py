@@ -79,7 +79,7 @@ def test_ros2_run_plant_node_with_ros_args_publishes(executor, ros_context):
     # the project's stream reader (keep-all): a keep-last-100 reader behind a free-running
     # plant drops samples whenever this process is descheduled for 100 steps (a loaded
     # machine), which showed as "steps must be consecutive"
-    from agb_plant_sim.ros_common import STREAM_SUB
+    from agb_common.qos import STREAM_SUB
     probe.create_subscription(DiscDisplacement, f"{ns}/displacement", got.append, STREAM_SUB)
     executor.add_node(probe)
     path = ros2_run_lookup("agb_plant_sim", "plant_node")

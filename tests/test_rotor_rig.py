@@ -10,7 +10,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from agb_plant_sim.params import ParamError
+from agb_common.params import ParamError
 from agb_plant_sim.rotor import CallableBearing, campbell, modal, unbalance_response
 from agb_plant_sim.rotor.modal import undamped_frequencies
 from agb_plant_sim.rotor.rig import (build_rig, gas_bearing_static_load, gravity_force,

@@ -15,7 +15,7 @@ from agb_controller.lqr import augmented, design_from_params
 from agb_controller.pid import MODES, build_controller
 from agb_controller.scheduled_lqr import (ScheduledStateFeedbackController, align, flip_design_model,
                                           schedule_from_params)
-from agb_plant_sim.params import load
+from agb_common.params import load
 
 RPM = math.pi / 30
 
@@ -133,7 +133,7 @@ def test_bumpless_ignores_a_bad_measurement():
 
 
 def test_bad_speed_grid_is_a_one_line_error():
-    from agb_plant_sim.params import ParamError
+    from agb_common.params import ParamError
     for bad in ("[0.0, 5000.0, 4000.0]", "[]", "'fast'"):
         with pytest.raises(ParamError, match="lqr_scheduled.speeds_rpm"):
             schedule_from_params(load("controller", [f"lqr_scheduled.speeds_rpm={bad}"]))

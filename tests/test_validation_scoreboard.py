@@ -68,7 +68,7 @@ MISSES: dict[str, str] = {
 
 @pytest.fixture(scope="session")
 def board():
-    from agb_plant_sim.params import active_calibration
+    from agb_plant_sim.calibration import active_calibration
     doc = sb.evaluate(active_calibration(), progress=False)
     return {r["id"]: r for r in sb.rows(doc)}
 

@@ -9,7 +9,7 @@ import math
 import numpy as np
 import pytest
 
-from agb_plant_sim.params import load
+from agb_common.params import load
 from agb_plant_sim.piezo_valve import FourValves, IdealValves, build_valves
 from agb_plant_sim.plant import PlantSimulation, valve_params
 

@@ -15,7 +15,7 @@ import os
 import numpy as np
 import pytest
 
-from agb_plant_sim.params import load
+from agb_common.params import load
 from agb_plant_sim.piezo_valve import FourValves, hysteresis_width
 from agb_tools.valve_staircase import run_staircase, staircase_from_bag
 

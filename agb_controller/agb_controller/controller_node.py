@@ -45,8 +45,8 @@ from agb_msgs.msg import ControllerStatus, DiscDisplacement, PlantStatus, RotorS
 from agb_msgs.srv import SetControllerMode
 from agb_common.diagnostics import ERROR, WARN, Check, Diagnostics
 from agb_common.loop_link import CallGuard, LoopLink
-from agb_plant_sim.ros_common import (STATE_PUB, STATE_SUB, STREAM_PUB, STREAM_SUB, Spec, declare_params,
-                                      load_node_params, run_node)
+from agb_common.qos import STATE_PUB, STATE_SUB, STREAM_PUB, STREAM_SUB
+from agb_common.ros_common import Spec, declare_params, load_node_params, run_node
 
 _U32 = 2**32 - 1
 #: bounds of a gain changed at run time (both channels): far beyond any gain of controller.yaml

@@ -54,8 +54,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from agb_plant_sim.discretize import zoh  # noqa: F401  (re-exported: design_model.zoh)
-from agb_plant_sim.params import Params, load
+from agb_common.discretize import zoh  # noqa: F401  (re-exported: design_model.zoh)
+from agb_common.params import Params, load
 
 __all__ = ["DesignModel", "full_model", "reduce_modal", "zoh", "design_model",
            "reduction_check", "modal_frequencies", "FullModel", "operating_point"]
@@ -122,7 +122,7 @@ _CONTEXTS: dict[str, _Context] = {}
 
 
 def _context(plant_params: Params | None) -> _Context:
-    from agb_plant_sim.params import calibration_digest
+    from agb_plant_sim.calibration import calibration_digest
     p = plant_params if plant_params is not None else load("agb_plant_sim:plant")
     key = p.digest() + calibration_digest()      # rotor/bearing values come with the calibration
     if key not in _CONTEXTS:

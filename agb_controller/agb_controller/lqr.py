@@ -51,7 +51,7 @@ import numpy as np
 
 from agb_controller.design_model import DesignModel, design_model
 from agb_controller.pid import StateGuard
-from agb_plant_sim.params import Params, load
+from agb_common.params import Params, load
 
 __all__ = ["LQRDesign", "design_lqr", "design_from_params", "StateFeedbackController",
            "augmented", "closed_loop_matrix", "full_closed_loop_matrix", "discrete_to_continuous",
@@ -137,15 +137,15 @@ def design_from_params(p: Params | None = None) -> LQRDesign:
     ts = p.float("sample_time", positive=True)
     ov = s.get_any("plant_overrides", []) or []
     if not isinstance(ov, list) or not all(isinstance(x, str) for x in ov):
-        from agb_plant_sim.params import ParamError
+        from agb_common.params import ParamError
         raise ParamError(p.source, "lqr.plant_overrides", f"expected a list of KEY=VALUE strings, got {ov!r}")
     plant = load("agb_plant_sim:plant", ov)
-    from agb_plant_sim.params import calibration_digest
+    from agb_plant_sim.calibration import calibration_digest
     key = "|".join([s.digest(), plant.digest(), repr(ts), calibration_digest()])
     if key not in _DESIGNS:
         n_modes = s.int("n_states", lo=2) // 2
         if 2 * n_modes != s.int("n_states"):
-            from agb_plant_sim.params import ParamError
+            from agb_common.params import ParamError
             raise ParamError(p.source, "lqr.n_states", "must be even (complex pairs)")
         dm = design_model(s.float("design_speed_rpm", nonnegative=True), ts, n_modes, plant)
         _DESIGNS[key] = design_lqr(dm, s.floats("r1", 2 * n_modes + 2), s.floats("r2", 2),

@@ -51,7 +51,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from agb_plant_sim.params import Params, load
+from agb_common.params import Params, load
 
 __all__ = ["SampledPlant", "sampled_plant", "controller_ss", "closed_loop", "loop_frequency_grid",
            "analyse", "speed_sweep", "UNCERTAINTY", "Perturbation", "robustness", "CONTROLLERS",
@@ -108,7 +108,7 @@ _VALVES: dict = {}
 
 def _valve_params(valve_params: Params | None = None):
     """ValveParams of ``valve_params`` (default valve.yaml with the calibration), memoised."""
-    from agb_plant_sim.params import calibration_digest
+    from agb_plant_sim.calibration import calibration_digest
     from agb_plant_sim.piezo_valve import ValveParams
     if valve_params is not None:
         return ValveParams.from_params(valve_params)
@@ -435,7 +435,7 @@ _RIGS: dict = {}
 
 def _rig_model(kx, ky, c, plant_params):
     from agb_plant_sim.rotor.rig import build_rig
-    from agb_plant_sim.params import calibration_digest
+    from agb_plant_sim.calibration import calibration_digest
     p = plant_params if plant_params is not None else load("agb_plant_sim:plant")
     key = (float(kx), float(ky), float(c), p.digest(), calibration_digest())
     if key not in _RIGS:

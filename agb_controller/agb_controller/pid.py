@@ -31,7 +31,7 @@ import sys
 
 import numpy as np
 
-from agb_plant_sim.params import Params, load
+from agb_common.params import Params, load
 
 __all__ = ["PController", "PIDController", "StateGuard", "build_controller", "MODES"]
 

@@ -49,7 +49,7 @@ import numpy as np
 
 from agb_controller.design_model import DesignModel, design_model
 from agb_controller.lqr import LQRDesign, StateFeedbackController, design_lqr
-from agb_plant_sim.params import ParamError, Params, load
+from agb_common.params import ParamError, Params, load
 
 __all__ = ["Schedule", "align", "design_schedule", "schedule_from_params",
            "ScheduledStateFeedbackController", "flip_design_model"]
@@ -206,7 +206,7 @@ def schedule_from_params(p: Params | None = None) -> Schedule:
     memoised in-process on the parameter digests and on disk (the bearing
     tables' cache directory, ``lqr_schedule_<hash>.npz``; about 0.5 s per
     design point the first time)."""
-    from agb_plant_sim.params import calibration_digest
+    from agb_plant_sim.calibration import calibration_digest
 
     p = p if p is not None else load("controller")
     s, sch = p.section("lqr"), p.section("lqr_scheduled")

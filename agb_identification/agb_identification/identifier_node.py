@@ -64,7 +64,8 @@ from agb_identification.config import IdentificationConfig
 from agb_identification.grey_box import IdentificationError
 from agb_identification.pipeline import identify_stream
 from agb_common.diagnostics import ERROR, WARN, Check, Diagnostics
-from agb_plant_sim.ros_common import STREAM_DEPTH, STREAM_SUB, load_node_params, run_node, stamp
+from agb_common.qos import STREAM_DEPTH, STREAM_SUB
+from agb_common.ros_common import load_node_params, run_node, stamp
 
 #: The reader profile of per-step data (ros_common.py: reliable, keep-all; the plant's
 #: writers keep STREAM_DEPTH = 2 s of samples for a reader that lags). What it holds is

@@ -41,7 +41,7 @@ import math
 import numpy as np
 
 from agb_plant_sim.bearing.transient import FilmStepError, FilmStepper
-from agb_plant_sim.params import ParamError, Params, load
+from agb_common.params import ParamError, Params, load
 
 __all__ = ["FENonlinearPlant", "FilmStepError", "static_shape", "film_bearing_params"]
 

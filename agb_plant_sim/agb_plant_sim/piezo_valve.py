@@ -127,7 +127,7 @@ class ValveParams:
 
     @classmethod
     def from_params(cls, p: Params) -> ValveParams:
-        """Build from an :class:`agb_plant_sim.params.Params` of ``valve.yaml``."""
+        """Build from an :class:`agb_common.params.Params` of ``valve.yaml``."""
         travel = p.float("piezo.travel", positive=True)
         u_max = p.float("piezo.u_max", positive=True)
         v = cls(
@@ -475,7 +475,7 @@ class IdealValves(_ValveBank):
 
 
 def build_valves(p: Params, steps_per_command: int | None = None) -> FourValves | IdealValves:
-    """The valve model named by ``kind`` in ``valve.yaml`` (:class:`agb_plant_sim.params.Params`):
+    """The valve model named by ``kind`` in ``valve.yaml`` (:class:`agb_common.params.Params`):
     ``piezo`` (:class:`FourValves`) or ``ideal`` (:class:`IdealValves`)."""
     if p.str("kind", choices=("piezo", "ideal")) == "ideal":
         return IdealValves(ValveParams.from_params(p))

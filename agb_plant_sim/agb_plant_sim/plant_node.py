@@ -69,8 +69,8 @@ from agb_msgs.srv import TriggerImpact
 from agb_common.diagnostics import ERROR, WARN, Check, Diagnostics
 from agb_common.loop_link import ROLES, CallGuard, LoopLink, new_id
 from agb_plant_sim.plant import PlantSimulation, valve_params
-from agb_plant_sim.ros_common import (COMMAND_SUB, EVENT_PUB, EVENT_SUB, STATE_PUB, STREAM_PUB, STREAM_SUB, Spec,
-                                      declare_params, load_node_params, run_node, stamp)
+from agb_common.qos import COMMAND_SUB, EVENT_PUB, EVENT_SUB, STATE_PUB, STREAM_PUB, STREAM_SUB
+from agb_common.ros_common import Spec, declare_params, load_node_params, run_node, stamp
 
 #: kept for the nodes that import it: the reader profile of per-step data
 LOOP_QOS = STREAM_SUB

@@ -36,7 +36,8 @@ from agb_msgs.msg import ValveCommand, ValveState
 from agb_common.diagnostics import WARN, Check, Diagnostics
 from agb_common.loop_link import LoopLink
 from agb_plant_sim.piezo_valve import build_valves
-from agb_plant_sim.ros_common import STREAM_PUB, STREAM_SUB, load_node_params, run_node
+from agb_common.qos import STREAM_PUB, STREAM_SUB
+from agb_common.ros_common import load_node_params, run_node
 
 __all__ = ["ValveNode", "main"]
 

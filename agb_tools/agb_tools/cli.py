@@ -9,7 +9,7 @@ the options every subcommand shares:
 * ``--out DIR``    folder for figures and other outputs (default ``out/``).
 
 A handler takes the parsed ``args`` and returns a :class:`Result`; this module
-prints it as text or JSON and turns :class:`~agb_plant_sim.params.ParamError`
+prints it as text or JSON and turns :class:`~agb_common.params.ParamError`
 and other user errors into a one-line message and exit status 2.
 """
 from __future__ import annotations

@@ -118,7 +118,8 @@ class LiveView:
 
     def __init__(self, node, server: LiveServer, namespace: str, types: dict[str, str],
                  stamp_fn, dt: float = 2e-4, window: int = 100):
-        from agb_plant_sim.ros_common import STREAM_SUB, message_type
+        from agb_common.qos import STREAM_SUB
+        from agb_common.ros_common import message_type
         from agb_tools.bag import typestore
         ts = typestore()
         self.server, self.stamp_fn = server, stamp_fn
@@ -140,7 +141,7 @@ class LiveView:
     def _forward(self, topic, ch, every, rel, msgtype):
         from rclpy.serialization import deserialize_message
 
-        from agb_plant_sim.ros_common import message_type
+        from agb_common.ros_common import message_type
         count = [0]
         cls = message_type(msgtype) if rel in ("displacement", "speed", "valve_command") else None
         env = self.env

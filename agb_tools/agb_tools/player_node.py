@@ -35,7 +35,8 @@ from rclpy.node import Node
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
 
-from agb_plant_sim.ros_common import STREAM_PUB, message_type
+from agb_common.qos import STREAM_PUB
+from agb_common.ros_common import message_type
 from agb_tools.bag import BagReader
 from agb_tools.bag_player import CLOCK_TOPIC, CLOCK_TYPE, remapped, schedule
 

@@ -65,7 +65,7 @@ def _list(values: list[str]) -> str:
 def node_commands(cfg: RunupConfig, key_file: str | None = None) -> dict[str, list[str]]:
     """The command line of each node process (name -> argv); with ``key_file``
     every node signs and checks the loop's messages with that key (loop_auth.py)."""
-    from agb_plant_sim.params import load
+    from agb_common.params import load
     from agb_plant_sim.plant import valve_overrides
     from agb_tools.runup_node import profile_duration
 
@@ -186,7 +186,7 @@ def expected_steps(cfg: RunupConfig) -> int:
     is step ``expected_steps - 1``."""
     import math
 
-    from agb_plant_sim.params import load
+    from agb_common.params import load
     from agb_tools.runup_node import profile_duration
     p = load("agb_plant_sim:plant", cfg.plant_overrides)
     dt = p.float("step.dt", positive=True)

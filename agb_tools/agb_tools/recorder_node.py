@@ -33,8 +33,9 @@ from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 
 from agb_common.diagnostics import WARN, Check, Diagnostics
-from agb_plant_sim.params import ParamError
-from agb_plant_sim.ros_common import STREAM_SUB, Spec, declare_params, message_type, run_node
+from agb_common.params import ParamError
+from agb_common.qos import STREAM_SUB
+from agb_common.ros_common import Spec, declare_params, message_type, run_node
 from agb_tools.bag import BagError, BagWriter
 
 #: Subscriptions of the recorder: the project's stream profile (ros_common.py):
@@ -116,7 +117,7 @@ class RecorderNode(Node):
         self._final_holding = False
         if self.stop_after_plant_done:
             from agb_msgs.msg import PlantStatus
-            from agb_plant_sim.ros_common import STATE_SUB
+            from agb_common.qos import STATE_SUB
             self.create_subscription(PlantStatus, "plant_status", self._on_plant_status, STATE_SUB)
         self.create_timer(0.05, self._announce, clock=steady)
         self.get_logger().info(f"recording {self.wanted} into {bag}")

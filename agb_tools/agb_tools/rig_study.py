@@ -112,7 +112,7 @@ def solve_bearing_point(rotor_overrides, bearing_overrides, st: StudySettings) -
     """The rig (plant.yaml fe_linear + calibration + these overrides) with the MRE
     bearing linearised at ``st.speeds_rpm``."""
     from agb_plant_sim.bearing.model import GasBearing
-    from agb_plant_sim.params import load
+    from agb_common.params import load
     from agb_plant_sim.rotor import TableBearing
     from agb_plant_sim.rotor.rig import build_rig, gas_bearing_static_load
 
@@ -147,7 +147,7 @@ def critical_speeds(bp: BearingPoint, st: StudySettings) -> list[dict]:
 
 
 def _loop(bp: BearingPoint, st: StudySettings, ts: float):
-    from agb_plant_sim.discretize import zoh
+    from agb_common.discretize import zoh
     from agb_plant_sim.rotor.rig import state_space
     K, D, Bs = bp.at(st.design_speed_rpm)
     A, B, C = state_space(bp.model, st.design_speed_rpm * RPM, K, D, Bstar=Bs)
@@ -201,7 +201,7 @@ def evaluate_group(bearing_key: dict, points: list[dict], st: StudySettings) -> 
     parameters ``bearing_key``): one bearing solution, then each point's gains.
     Returns one row per point (its parameters, results, seconds); a point whose
     bearing has no equilibrium gets ``error`` and NaN results."""
-    from agb_plant_sim.params import load
+    from agb_common.params import load
     rotor_ov, bearing_ov, _ = split_overrides(bearing_key)
     cp = load("agb_controller:controller")
     ts = cp.float("sample_time", positive=True)

@@ -30,8 +30,9 @@ from rclpy.node import Node
 from agb_msgs.msg import BearingState, DiscDisplacement, RotorSpeed, SpeedCommand
 from agb_common.diagnostics import ERROR, WARN, Check, Diagnostics
 from agb_common.loop_link import LoopLink
-from agb_plant_sim.params import ParamError
-from agb_plant_sim.ros_common import COMMAND_PUB, STREAM_SUB, Spec, declare_params, run_node
+from agb_common.params import ParamError
+from agb_common.qos import COMMAND_PUB, STREAM_SUB
+from agb_common.ros_common import Spec, declare_params, run_node
 
 RPM = 2 * math.pi / 60.0
 

@@ -171,7 +171,8 @@ def _digest(obj) -> str:
 def context_digest(settings: StudySettings) -> str:
     """What every result depends on besides the point: study settings, calibration
     in force and the parameter files' contents."""
-    from agb_plant_sim.params import calibration_digest, load
+    from agb_plant_sim.calibration import calibration_digest
+    from agb_common.params import load
     files = [load(n).digest() for n in ("agb_plant_sim:plant", "agb_plant_sim:rotor", "agb_plant_sim:bearing",
                                           "agb_controller:controller")]
     return _digest([asdict(settings), calibration_digest(), files])
@@ -194,7 +195,7 @@ def groups_of(points: list[dict]) -> dict[str, tuple[dict, list[dict]]]:
 # -- the task a worker runs ----------------------------------------------------------
 def run_group(shared: dict, points: list[dict], settings: StudySettings, calibration: str) -> list[dict]:
     """One group on a worker (any process: the calibration set travels with it)."""
-    from agb_plant_sim.params import CALIBRATION_ENV
+    from agb_plant_sim.calibration import CALIBRATION_ENV
     os.environ[CALIBRATION_ENV] = calibration
     for var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
         os.environ.setdefault(var, "1")
@@ -267,7 +268,7 @@ def run_sweep(spec: SweepSpec, out: Path, *, backend: str = "local", workers: in
     ``scheduler``), ``serial`` (this process, no Dask). ``client``: an existing
     ``dask.distributed.Client`` to use instead. ``max_groups``: compute at most
     that many groups in this run (the rest in a later one)."""
-    from agb_plant_sim.params import active_calibration
+    from agb_plant_sim.calibration import active_calibration
     try:
         import pyarrow  # noqa: F401
     except ImportError:

@@ -85,7 +85,7 @@ def free_plant(executor, ros_context):
         Parameter("overrides", value=["model=equivalent_2dof", "loop.valves=internal"]),
         Parameter("lockstep", value=False),
         Parameter("allowed_callers", value=["*"])])    # the probe calls trigger_impact (no loop key)
-    from agb_plant_sim.ros_common import STATE_SUB, STREAM_SUB
+    from agb_common.qos import STATE_SUB, STREAM_SUB
     probe = Node("probe", context=ros_context)
     disp, status = [], []
     probe.create_subscription(DiscDisplacement, "displacement", disp.append, STREAM_SUB)

@@ -1,7 +1,7 @@
 # Calibration of the rig model (issue 8): which parameter values of bearing.yaml,
 # rotor.yaml, plant.yaml and valve.yaml the simulator uses. The files themselves hold the
 # NOMINAL thesis values (Table 2.1, J1-J4); a calibration set is a list of KEY=VALUE
-# overrides per file, applied by agb_plant_sim.params.load() before any user override,
+# overrides per file, applied by agb_common.params.load() (hook: agb_plant_sim.calibration) before any user override,
 # so the plant, the controller design model and the identification experiment all see
 # the same values. Select a set with `agb ... --set calibration=NAME`, the environment
 # variable AGB_CALIBRATION=NAME, or `active` below.

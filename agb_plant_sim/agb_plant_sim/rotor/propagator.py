@@ -41,7 +41,7 @@ import math
 
 import numpy as np
 
-from agb_plant_sim.discretize import polynomial_hold
+from agb_common.discretize import polynomial_hold
 
 from .rig import gravity_force, with_gas_bearing
 

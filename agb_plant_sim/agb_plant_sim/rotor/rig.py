@@ -24,7 +24,7 @@ from collections.abc import Iterable, Mapping
 
 import numpy as np
 
-from ..params import ParamError, Params, load
+from agb_common.params import ParamError, Params, load
 from .assembly import RotorModel
 from .bearing_element import Bearing, LinearBearing
 from .bearing_support import BearingSupport

@@ -458,7 +458,7 @@ def cmd_margins(args) -> Result:
     import sys
 
     from agb_controller import margins as M
-    from agb_plant_sim.params import load
+    from agb_common.params import load
 
     cp = load("agb_controller:controller", args.overrides)
     names = _controller_list(args.controllers)
@@ -588,7 +588,7 @@ def _margins_plot(path, d) -> str:
 
 def cmd_schedule(args) -> Result:
     from agb_controller.scheduled_lqr import schedule_from_params
-    from agb_plant_sim.params import ParamError, load
+    from agb_common.params import ParamError, load
 
     cp = load("agb_controller:controller", args.overrides)
     try:

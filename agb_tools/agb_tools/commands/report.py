@@ -111,7 +111,7 @@ def _sweep_section(folder: Path, out: Path):
 
 
 def run(args) -> Result:
-    from agb_plant_sim.params import load
+    from agb_common.params import load
     from agb_tools.report import Section, render
     out: Path = args.out
     bags = list(args.bag) or sorted(p for p in (out / "bags").glob("runup_*") if p.is_dir())

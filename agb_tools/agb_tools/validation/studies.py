@@ -323,7 +323,7 @@ def controllers() -> dict:
     from agb_controller.frf import closed_loop_frf, lqr_controller_tf, p_controller_tf, pid_controller_tf
     from agb_controller.lqr import design_from_params, full_closed_loop_matrix
     from agb_controller.root_locus import pd_matrix, pid_discrete_matrix, first_modes
-    from agb_plant_sim.params import load
+    from agb_common.params import load
 
     cp = load("agb_controller:controller")
     ts = cp.float("sample_time")
@@ -401,7 +401,7 @@ def controllers() -> dict:
         q[f"fig6_{k}_y_ratio"] = float(pk[k][1] / pk["open"][1]) if ok else float("nan")
     curves["fig6"] = {"f": f, **{k: np.stack([np.abs(h[:, 0, 0]), np.abs(h[:, 1, 1])]) for k, h in H.items()}}
     # J3: 7 bar, 2 krpm, P sweep on the horizontal FRF (J3 sign: + softens; agb sign = -J3)
-    from agb_plant_sim.params import load as _load
+    from agb_common.params import load as _load
     pp7 = _load("agb_plant_sim:plant", ["fe_linear.bearing_overrides=['injection.supply_pressure=7.0e5']"])
     cut = cp.float("p.cutoff")
     f3 = np.linspace(30.0, 300.0, 541)
@@ -442,7 +442,7 @@ def closed_loop_time() -> dict:
     * run-up 1,000 -> 11,000 rpm at 4,000 rpm/s (J4 Fig. 9, lines 4588-4597):
       peak radial disc displacement against the 20 um limit."""
     from agb_controller.pid import build_controller
-    from agb_plant_sim.params import load
+    from agb_common.params import load
     from agb_plant_sim.plant import PlantSimulation
 
     pp = load("agb_plant_sim:plant")
@@ -500,7 +500,7 @@ def closed_loop_time() -> dict:
 def valve_fig29() -> dict:
     """Fig. 2.9 (lines 1012-1050): staircase hysteresis width, % of travel, open
     loop and with the local PD loop."""
-    from agb_plant_sim.params import load
+    from agb_common.params import load
     from agb_plant_sim.piezo_valve import ValveParams, hysteresis_width, staircase_response
     vp = load("agb_plant_sim:valve")
     prm = ValveParams.from_params(vp)
