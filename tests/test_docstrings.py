@@ -27,6 +27,7 @@ DOCUMENTED = (
     "agb_controller.interface",
     "agb_identification.experiment",
     "agb_tools.plotting",
+    "agb_plant_sim.bearing.config", "agb_plant_sim.rotor.config",
 )
 
 NUMERIC = re.compile(r"\b(float|ArrayLike|ndarray|NDArray)\b")

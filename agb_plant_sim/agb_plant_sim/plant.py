@@ -34,6 +34,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Iterable, Mapping, Sequence
+from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -45,8 +46,49 @@ from agb_common.params import ParamError, Params, load
 if TYPE_CHECKING:
     from agb_plant_sim.plant_model import PlantModel
 
-__all__ = ["DiscretePlant", "TwoDofPlant", "PlantSimulation", "equivalent_2dof", "build_plant",
+__all__ = ["DiscretePlant", "TwoDofPlant", "PlantSimulation", "PlantConfig", "equivalent_2dof", "build_plant",
            "valve_params", "valve_overrides"]
+
+
+@dataclass(frozen=True)
+class PlantConfig:
+    """What :class:`PlantSimulation` reads from ``plant.yaml`` (the drive, limits
+    and noise; each model's own section is the model's): ``dt`` [s],
+    ``unbalance_me`` [kg m], ``unbalance_phase`` [rad], ``displacement_limit``
+    [m], ``journal_fraction`` [-] of the clearance, ``max_omega`` [rad/s],
+    ``max_acceleration`` [rad/s^2], ``noise_rms`` [m], ``noise_seed``."""
+    model: str
+    dt: float
+    unbalance_me: float
+    unbalance_phase: float
+    displacement_limit: float
+    journal_fraction: float
+    max_omega: float
+    max_acceleration: float
+    noise_rms: float
+    noise_seed: int
+
+    @classmethod
+    def from_params(cls, p: Params) -> PlantConfig:
+        """Read and check ``plant.yaml`` (keys in the order the simulation always read them).
+
+        Parameters
+        ----------
+        p : Params
+            The plant parameter file (after overrides).
+
+        Returns
+        -------
+        PlantConfig
+            The typed values.
+        """
+        return cls(model=p.str("model"), dt=p.float("step.dt", positive=True),
+                   unbalance_me=p.float("unbalance.me", nonnegative=True), unbalance_phase=p.float("unbalance.phase"),
+                   displacement_limit=p.float("limits.displacement", positive=True),
+                   journal_fraction=p.float("limits.journal_fraction", positive=True),
+                   max_omega=p.float("speed.max_omega", positive=True),
+                   max_acceleration=p.float("speed.max_acceleration", positive=True),
+                   noise_rms=p.float("noise.displacement_rms", nonnegative=True), noise_seed=p.int("noise.seed"))
 
 
 class DiscretePlant:
@@ -176,18 +218,19 @@ class PlantSimulation:
         from agb_plant_sim.piezo_valve import build_valves
         self.valves = build_valves(valve_params(p))
         self.u_eff = self.valves.state().u_eff       # effective voltages of the last step [V]
-        self.dt = p.float("step.dt", positive=True)
-        self.me = p.float("unbalance.me", nonnegative=True)
-        self.unb_phase = p.float("unbalance.phase")
-        self.limit = p.float("limits.displacement", positive=True)
+        self.config = c = PlantConfig.from_params(p)
+        self.dt = c.dt
+        self.me = c.unbalance_me
+        self.unb_phase = c.unbalance_phase
+        self.limit = c.displacement_limit
         # touchdown of the journal (models with a bearing): its distance from the
         # bearing centre reaches limits.journal_fraction of the clearance
         self.clearance: float | None = getattr(self.plant, "clearance", None)
-        self.journal_fraction = p.float("limits.journal_fraction", positive=True)
-        self.max_omega = p.float("speed.max_omega", positive=True)
-        self.max_acc = p.float("speed.max_acceleration", positive=True)
-        self.noise = p.float("noise.displacement_rms", nonnegative=True)
-        self.rng = np.random.default_rng(p.int("noise.seed"))
+        self.journal_fraction = c.journal_fraction
+        self.max_omega = c.max_omega
+        self.max_acc = c.max_acceleration
+        self.noise = c.noise_rms
+        self.rng = np.random.default_rng(c.noise_seed)
         self.k = 0
         self.omega = 0.0
         self.angle = 0.0

@@ -7,6 +7,7 @@ Pure numpy/scipy core (no rclpy). See ``model.GasBearing`` for the public API,
 ``equilibrium`` for the static journal equilibrium and ``table`` for cached
 coefficient tables.
 """
+from .config import BearingConfig
 from .model import GasBearing, StaticResult, Equilibrium, Coefficients, INJECTORS, rpm_to_rad
 
-__all__ = ["GasBearing", "StaticResult", "Equilibrium", "Coefficients", "INJECTORS", "rpm_to_rad"]
+__all__ = ["GasBearing", "BearingConfig", "StaticResult", "Equilibrium", "Coefficients", "INJECTORS", "rpm_to_rad"]

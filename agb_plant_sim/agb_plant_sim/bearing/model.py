@@ -3,6 +3,7 @@
 Public API (stable; SI units, X down, Y at theta = 90 deg, forces on the journal):
 
     gb = GasBearing.from_params(load("bearing", overrides))   # or GasBearing(overrides=[...])
+    gb = GasBearing(BearingConfig.from_params(p))              # the typed config (bearing/config.py)
     s  = gb.static(eX, eY, omega, voltages=None)              # StaticResult
     q  = gb.equilibrium(load_x, load_y, omega, voltages=None) # Equilibrium (q.eX, q.eY, q.static)
     c  = gb.coefficients(eX, eY, omega, whirl_ratio=1.0, voltages=None)  # Coefficients (K, D, B)
@@ -27,8 +28,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from agb_common.params import Params, ParamError, load
+from agb_common.params import Params, load
 
+from .config import INJECTORS, BearingConfig
 from .equilibrium import solve_equilibrium
 from .grid import Grid
 from .injection import CdModel, Orifice, cell_weights
@@ -36,7 +38,7 @@ from .perturbation import actuator_sensitivity, impedance
 from .reynolds import ContactError, FilmSolver, FilmState
 
 __all__ = ["GasBearing", "StaticResult", "Equilibrium", "Coefficients", "INJECTORS", "rpm_to_rad",
-           "BearingInputError", "ContactError"]
+           "BearingInputError", "ContactError", "BearingConfig"]
 
 
 class BearingInputError(ValueError):
@@ -48,9 +50,6 @@ def _number(name: str, v) -> float:
         return float(v)
     except (TypeError, ValueError):
         raise BearingInputError(f"{name} must be a number, got {v!r}") from None
-
-INJECTORS = ("bottom", "top", "left", "right")
-
 
 def rpm_to_rad(rpm: float) -> float:
     return float(rpm) * np.pi / 30.0
@@ -136,84 +135,63 @@ class Coefficients:
 class GasBearing:
     """Active gas bearing model (pure numpy/scipy)."""
 
-    def __init__(self, params: Params | None = None, overrides=None):
-        if params is None:
-            params = load("bearing", overrides)
-        elif overrides:
-            params = params.with_overrides(overrides)
-        self.params = params
-        p = params
-        self.D = p.float("bearing.diameter", positive=True)
+    def __init__(self, params: Params | BearingConfig | None = None, overrides=None):
+        """``params``: the bearing file (default ``bearing.yaml`` with ``overrides``),
+        read into a :class:`BearingConfig` here, or a :class:`BearingConfig` itself."""
+        if isinstance(params, BearingConfig):
+            if overrides:
+                raise TypeError("GasBearing: overrides apply to a parameter file, not to a BearingConfig "
+                                "(use dataclasses.replace)")
+            self.params: Params | None = None
+            config = params
+        else:
+            if params is None:
+                params = load("bearing", overrides)
+            elif overrides:
+                params = params.with_overrides(overrides)
+            self.params = params
+            config = BearingConfig.from_params(params)
+        self.config = c = config
+        self.D = c.diameter
         self.R = self.D / 2
-        self.L = p.float("bearing.length", positive=True)
-        self.h0 = p.float("bearing.clearance", positive=True)
-        self.mu = p.float("bearing.viscosity", positive=True)
-        self.pa = p.float("bearing.ambient_pressure", positive=True)
-        self.rt = p.float("bearing.gas_constant", positive=True) * p.float("bearing.temperature", positive=True)
-        inj = p.section("injection")
-        self.profile = inj.str("profile", choices=("cylindrical", "annular"))
-        self.r0 = inj.float("orifice_diameter", positive=True) / 2
-        self.ri = inj.float("pin_diameter", positive=True) / 2
-        if self.profile == "annular" and not self.ri < self.r0:
-            raise ParamError(p.source, "injection.pin_diameter", "must be smaller than orifice_diameter")
-        self.l0 = inj.float("feeding_length", positive=True)
-        zfrac = inj.float("axial_position", lo=0.0, hi=1.0)
-        ps_default = inj.float("supply_pressure", positive=True)
-        ref = inj.str("supply_pressure_reference", choices=("absolute", "gauge"))
-        enabled = inj.bool("enabled")
-        dis = p.section("discharge")
-        self.cd_model = CdModel(kind=dis.str("model", choices=("eu", "constant", "pressure", "unity")),
-                                c0=dis.float("constant", nonnegative=True),
-                                u_closed=dis.float("closed_voltage", positive=True),
-                                eu_pressure_scaling=dis.bool("eu_pressure_scaling"),
-                                eu_reference_pressure=dis.float("eu_reference_pressure", positive=True),
-                                eu_fit_max_voltage=dis.float("eu_fit_max_voltage", positive=True),
-                                u_exponent=dis.float("voltage_exponent", 1.0, lo=1.0, hi=4.0))
-        self.eu_percent = dis.bool("eu_in_percent")
-        self.cd_scale = dis.float("scale", nonnegative=True)
-        act = p.section("actuation")
-        self.bias = act.float("bias_voltage")
+        self.L = c.length
+        self.h0 = c.clearance
+        self.mu = c.viscosity
+        self.pa = c.ambient_pressure
+        self.rt = c.gas_constant * c.temperature
+        self.profile = c.profile
+        self.r0 = c.orifice_diameter / 2
+        self.ri = c.pin_diameter / 2
+        self.l0 = c.feeding_length
+        dis = c.discharge
+        self.cd_model = CdModel(kind=dis.model, c0=dis.constant, u_closed=dis.closed_voltage,
+                                eu_pressure_scaling=dis.eu_pressure_scaling,
+                                eu_reference_pressure=dis.eu_reference_pressure,
+                                eu_fit_max_voltage=dis.eu_fit_max_voltage, u_exponent=dis.voltage_exponent)
+        self.eu_percent = dis.eu_in_percent
+        self.cd_scale = dis.scale
+        self.bias = c.bias_voltage
         self.S = np.zeros((4, 2))
-        for col, key in ((0, "x_pair"), (1, "y_pair")):
-            sec = act.section(key)
-            for name in sec:
-                if name not in INJECTORS:
-                    raise ParamError(p.source, f"actuation.{key}.{name}", f"unknown injector (use {INJECTORS})")
-                self.S[INJECTORS.index(name), col] = sec.float(name)
-        self.weight_share = p.float("load.weight_share")
-        # injectors
-        self.orifices, self.open_idx, self.ps_nominal = [], [], []
-        for i, name in enumerate(INJECTORS):
-            s = inj.section(f"injectors.{name}")
-            if not (enabled and s.bool("open")):
-                continue
-            psn = s.get_any("supply_pressure", None)
-            psn = ps_default if psn is None else s.float("supply_pressure", positive=True)
-            self.orifices.append(Orifice(name, np.deg2rad(s.float("angle_deg")), zfrac * self.L,
-                                         self.r0, self.ri, self.profile))
-            self.open_idx.append(i)
-            self.ps_nominal.append(psn)
-        self.ps_nominal = np.array(self.ps_nominal)
-        self.ps_abs = self.ps_nominal + (self.pa if ref == "gauge" else 0.0)
-        if np.any(self.ps_abs <= self.pa):
-            raise ParamError(p.source, "injection.supply_pressure", "absolute supply pressure must exceed ambient")
+        for col, pair in ((0, c.x_pair), (1, c.y_pair)):
+            for name, sign in pair:
+                self.S[INJECTORS.index(name), col] = sign
+        self.weight_share = c.weight_share
+        # injectors (the open ones)
+        self.orifices = [Orifice(j.name, np.deg2rad(j.angle_deg), c.axial_position * self.L, self.r0, self.ri,
+                                 self.profile) for j in c.injectors]
+        self.open_idx = [j.index for j in c.injectors]
+        self.ps_nominal = np.array([j.supply_pressure for j in c.injectors])
+        self.ps_abs = self.ps_nominal + (self.pa if c.supply_pressure_reference == "gauge" else 0.0)
         # grid + solver
-        g = p.section("grid")
-        half = g.bool("half")
-        if half and self.orifices and any(abs(o.z - self.L / 2) > 1e-12 for o in self.orifices):
-            raise ParamError(p.source, "grid.half", "mid-plane symmetry needs the orifices at mid-length")
-        self.grid = Grid.build(g.int("n_theta", lo=8), g.int("n_z", lo=4), self.L / self.R,
-                               [o.angle for o in self.orifices], self.r0 / self.R,
-                               cluster_amp=g.float("cluster_amp", nonnegative=True),
-                               cluster_width=g.float("cluster_width", positive=True), half=half)
-        nsub = g.int("subsamples", lo=1)
-        W = [cell_weights(self.grid, self.R, o, nsub) for o in self.orifices]
+        g = c.grid
+        self.grid = Grid.build(g.n_theta, g.n_z, self.L / self.R, [o.angle for o in self.orifices], self.r0 / self.R,
+                               cluster_amp=g.cluster_amp, cluster_width=g.cluster_width, half=g.half)
+        W = [cell_weights(self.grid, self.R, o, g.subsamples) for o in self.orifices]
         W = np.array(W) if W else np.zeros((0, self.grid.n))
         self.solver = FilmSolver(self.grid, self.R, self.h0, self.mu, self.pa, self.rt, self.l0, W)
-        sv = p.section("solver")
-        self.tol = sv.float("tolerance", positive=True)
-        self.maxit = sv.int("max_iterations", lo=1)
-        self.max_lambda = sv.float("max_bearing_number", positive=True)
+        self.tol = c.solver.tolerance
+        self.maxit = c.solver.max_iterations
+        self.max_lambda = c.solver.max_bearing_number
         self.max_omega = self.max_lambda * self.pa * self.h0 ** 2 / (6 * self.mu * self.R ** 2)
         self._last = None
 
@@ -222,6 +200,9 @@ class GasBearing:
         return cls(params)
 
     def with_overrides(self, overrides) -> GasBearing:
+        if self.params is None:
+            raise TypeError("GasBearing.with_overrides: built from a BearingConfig, not a parameter file "
+                            "(use dataclasses.replace on .config)")
         return GasBearing(self.params.with_overrides(overrides))
 
     # ----------------------------------------------------------------- helpers

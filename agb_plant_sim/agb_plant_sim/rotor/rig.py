@@ -9,7 +9,8 @@ bottom injector, theta = 0 of the film-thickness formula), gravity along +X.
 Public API
 ----------
 ``build_rig(params=None, overrides=None, gas_K=None, gas_D=None, gas_bearing=None)``
-    -> :class:`RotorModel` with ``.meta`` (node indices, etc.).
+    -> :class:`RotorModel` with ``.meta`` (node indices, etc.); ``params`` a
+    parameter file or its typed form :class:`RigConfig` (``rotor/config.py``).
 ``gas_bearing_static_load(model_or_params)`` -> N carried by the gas film (vertical)
 ``gravity_force(model)`` -> global gravity load vector (72,)
 ``with_gas_bearing(model, K, D)`` -> bearings list for analyses with given 2x2 K, D
@@ -24,14 +25,15 @@ from collections.abc import Iterable, Mapping
 
 import numpy as np
 
-from agb_common.params import ParamError, Params, load
+from agb_common.params import Params, load
 from .assembly import RotorModel
 from .bearing_element import Bearing, LinearBearing
 from .bearing_support import BearingSupport
+from .config import RigConfig, element_table
 from .disc import annular_disc
 
 __all__ = ["load_rig_params", "build_rig", "nominal_gas_coefficients", "with_gas_bearing",
-           "gravity_force", "gas_bearing_static_load", "state_space", "element_table"]
+           "gravity_force", "gas_bearing_static_load", "state_space", "element_table", "RigConfig"]
 
 GAS, BALL = "gas", "ball"
 
@@ -41,59 +43,6 @@ def load_rig_params(overrides: Iterable[str] | Mapping[str, Any] | None = None,
     return load(name, overrides)
 
 
-def _material(p: Params, name: str, key: str):
-    mats = p.section("materials")
-    if mats.get_any(name, None) is None:
-        raise ParamError(p.source, key, f"unknown material {name!r} (have {sorted(mats)})")
-    m = mats.section(name)
-    return (m.float("E", positive=True), m.float("rho", positive=True),
-            m.float("nu", lo=0.0, hi=0.5))
-
-
-def element_table(p: Params) -> dict:
-    """Per-element arrays (lengths, od, od_stiff, E, G, rho, nu, section names) from
-    ``shaft.sections``; a sleeve section (``core_od`` + ``sleeve_material``) becomes an
-    equivalent solid section: mass ``rho_eq A_od = rho_c A_core + rho_s A_sleeve``,
-    stiffness ``E_eq I_od = E_c I_core + f E_s I_sleeve`` (f = ``stiffness_fraction``),
-    shear modulus scaled the same way."""
-    secs = p.get_any("shaft.sections")
-    if not isinstance(secs, list) or not secs:
-        raise ParamError(p.source, "shaft.sections", "expected a non-empty list of sections")
-    cols: dict[str, list[Any]] = {k: [] for k in ("L", "od", "E", "G", "rho", "nu", "name")}
-    for i, s in enumerate(secs):
-        key = f"shaft.sections[{i}]"
-        sp = Params(s, p.source, key + ".") if isinstance(s, Mapping) else None
-        if sp is None:
-            raise ParamError(p.source, key, "expected a mapping")
-        od = sp.float("od", positive=True)
-        lengths = sp.floats("lengths", positive=True)
-        E, rho, nu = _material(p, sp.str("material"), key + ".material")
-        G = E / (2 * (1 + nu))
-        if sp.get_any("core_od", None) is not None:
-            dc = sp.float("core_od", positive=True)
-            if dc >= od:
-                raise ParamError(p.source, key + ".core_od", "must be smaller than od")
-            Es, rhos, nus = _material(p, sp.str("sleeve_material"), key + ".sleeve_material")
-            f = sp.float("stiffness_fraction", 1.0, lo=0.0, hi=1.0)
-            Ac, Ao = dc ** 2, od ** 2                      # pi/4 cancels
-            Ic, Io = dc ** 4, od ** 4                      # pi/64 cancels
-            rho = (rho * Ac + rhos * (Ao - Ac)) / Ao
-            Gs = Es / (2 * (1 + nus))
-            E = (E * Ic + f * Es * (Io - Ic)) / Io
-            G = (G * Ac + f * Gs * (Ao - Ac)) / Ao
-        for L in lengths:
-            cols["L"].append(L); cols["od"].append(od); cols["E"].append(E)
-            cols["G"].append(G); cols["rho"].append(rho); cols["nu"].append(nu)
-            cols["name"].append(sp.str("name", f"section{i}"))
-    out: dict[str, Any] = {k: (np.array(v) if k != "name" else v) for k, v in cols.items()}
-    total = out["L"].sum()
-    exp_len = p.float("shaft.expected_length", total)
-    if abs(total - exp_len) > 1e-6:
-        raise ParamError(p.source, "shaft.sections",
-                         f"element lengths sum to {total:.6f} m, expected {exp_len} m")
-    return out
-
-
 def nominal_gas_coefficients(p: Params):
     g = p.section("gas_bearing.nominal")
     K = np.array([[g.float("kxx"), g.float("kxy")], [g.float("kyx"), g.float("kyy")]])
@@ -101,54 +50,45 @@ def nominal_gas_coefficients(p: Params):
     return K, D
 
 
-def build_rig(params: Params | None = None, overrides=None, *, gas_K=None, gas_D=None,
+def build_rig(params: Params | RigConfig | None = None, overrides=None, *, gas_K=None, gas_D=None,
               gas_bearing: Bearing | None = None) -> RotorModel:
-    """The rig's :class:`RotorModel`. The gas bearing is, in order of precedence,
+    """The rig's :class:`RotorModel` from ``rotor.yaml`` (``params``, default the
+    file with ``overrides``, read into a :class:`RigConfig` here) or from a
+    :class:`RigConfig`. The gas bearing is, in order of precedence,
     ``gas_bearing`` (any :class:`Bearing`, e.g. a table from the MRE model; its
     ``node`` is forced to the rig's), ``gas_K``/``gas_D`` (2x2, N/m and N s/m), or
     the nominal coefficients of ``rotor.yaml``."""
-    p = params if params is not None else load_rig_params(overrides)
-    if params is not None and overrides:
-        p = p.with_overrides(overrides)
-    et = element_table(p)
-    ne = et["L"].size
-    n_nodes = ne + 1
-
-    def node(key):
-        return p.int(key, lo=0, hi=n_nodes - 1)
-
-    dnode, gnode, bnode, snode = (node("disc.node"), node("gas_bearing.node"),
-                                  node("ball_bearing.node"), node("sensor.node"))
-    _, drho, _ = _material(p, p.str("disc.material"), "disc.material")
-    disc, thick = annular_disc(dnode, p.float("disc.mass", positive=True),
-                               p.float("disc.od", positive=True),
-                               p.float("disc.bore", nonnegative=True), drho)
-    kb = p.float("ball_bearing.k", positive=True)
-    cb = p.float("ball_bearing.c", nonnegative=True)
-    ball = LinearBearing.isotropic(bnode, kb, cb, BALL)
+    if isinstance(params, RigConfig):
+        if overrides:
+            raise TypeError("build_rig: overrides apply to a parameter file, not to a RigConfig")
+        c = params
+    else:
+        p = params if params is not None else load_rig_params(overrides)
+        if params is not None and overrides:
+            p = p.with_overrides(overrides)
+        c = RigConfig.from_params(p)
+    et = c.elements
+    d = c.disc
+    disc, thick = annular_disc(d.node, d.mass, d.od, d.bore, d.rho)
+    ball = LinearBearing.isotropic(c.ball_bearing_node, c.ball_k, c.ball_c, BALL)
+    gnode = c.gas_bearing_node
     if gas_bearing is not None:
         gas = gas_bearing
         gas.node = gnode
         gas.name = GAS
     else:
-        K0, D0 = nominal_gas_coefficients(p)
-        gas = LinearBearing(gnode, K0 if gas_K is None else gas_K,
-                            D0 if gas_D is None else gas_D, GAS)
+        gas = LinearBearing(gnode, c.gas_K if gas_K is None else gas_K,
+                            c.gas_D if gas_D is None else gas_D, GAS)
     supports = []
-    sp = p.get_any("gas_bearing.support", None)
-    if sp is not None and sp.bool("enabled"):
-        supports.append(BearingSupport(GAS, sp.float("mass", positive=True),
-                                       (sp.float("kx", positive=True), sp.float("ky", positive=True)),
-                                       (sp.float("cx", nonnegative=True), sp.float("cy", nonnegative=True))))
-    model = RotorModel(et["L"], et["od"], et["E"], et["G"], et["rho"], et["nu"],
+    if c.support is not None:
+        supports.append(BearingSupport(GAS, c.support.mass, c.support.k, c.support.c))
+    model = RotorModel(et.L, et.od, et.E, et.G, et.rho, et.nu,
                        discs=[disc], bearings=[gas, ball], supports=supports,
-                       shear=p.bool("shaft.shear_deformation", True),
-                       rotary=p.bool("shaft.rotary_inertia", True),
-                       shaft_gyro=p.bool("shaft.shaft_gyroscopics", True), name="agb_rig")
-    model.meta = {"disc_node": dnode, "gas_bearing_node": gnode, "ball_bearing_node": bnode,
-                  "sensor_node": snode, "disc_thickness": thick, "disc": disc,
-                  "gravity": p.float("gravity", 9.81), "sections": et["name"],
-                  "params_digest": p.digest(), "source": p.source}
+                       shear=c.shear, rotary=c.rotary, shaft_gyro=c.shaft_gyro, name="agb_rig")
+    model.meta = {"disc_node": d.node, "gas_bearing_node": gnode, "ball_bearing_node": c.ball_bearing_node,
+                  "sensor_node": c.sensor_node, "disc_thickness": thick, "disc": disc,
+                  "gravity": c.gravity, "sections": et.name,
+                  "params_digest": c.digest, "source": c.source}
     return model
 
 
