@@ -16,12 +16,26 @@ quasi-static B*, as in the design model.
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 import numpy as np
 
 from agb_common.params import Params, load
+from agb_common.results import ResultMapping
 
-__all__ = ["p_controller_tf", "pid_controller_tf", "lqr_controller_tf", "valve_tf", "closed_loop_frf"]
+__all__ = ["p_controller_tf", "pid_controller_tf", "lqr_controller_tf", "valve_tf", "closed_loop_frf",
+           "ClosedLoopFRF"]
+
+
+@dataclass(frozen=True, eq=False)
+class ClosedLoopFRF(ResultMapping):
+    """Disc force -> disc displacement FRF ``H`` (n, 2, 2) [m/N] at ``freqs_hz`` (n,)
+    [Hz], at ``rpm``, with the model's ``Bstar`` (2x2) [N/V] and film ``K`` (2x2) [N/m]."""
+    freqs_hz: np.ndarray
+    H: np.ndarray
+    rpm: float
+    Bstar: np.ndarray
+    K: np.ndarray
 
 
 def p_controller_tf(z, kp, cutoff_hz: float, ts: float):
@@ -66,7 +80,7 @@ def valve_tf(z, slope: float, valve_params: Params | None = None):
 
 
 def closed_loop_frf(rpm: float, freqs_hz, controller=None, plant_params: Params | None = None,
-                    ts: float = 2e-4, valve_slope: float | None = None) -> dict:
+                    ts: float = 2e-4, valve_slope: float | None = None) -> ClosedLoopFRF:
     """Disc force -> disc displacement FRF (2x2 per frequency, m/N).
 
     ``controller(z)``: C(z) of u = C(z) e, as (2,) diagonal gains or a 2x2
@@ -91,4 +105,4 @@ def closed_loop_frf(rpm: float, freqs_hz, controller=None, plant_params: Params 
         if valve_slope is not None:
             Cz = valve_tf(z, valve_slope) * Cz
         H[i] = np.linalg.solve(np.eye(2) + Pu @ Cz, Pf)
-    return {"freqs_hz": np.asarray(freqs_hz, float), "H": H, "rpm": rpm, "Bstar": fm.Bstar, "K": fm.K}
+    return ClosedLoopFRF(freqs_hz=np.asarray(freqs_hz, float), H=H, rpm=rpm, Bstar=fm.Bstar, K=fm.K)

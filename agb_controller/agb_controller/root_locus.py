@@ -19,13 +19,39 @@ states [x, I, D, e_prev]; eigenvalues mapped to s = ln(z)/Ts.
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 import numpy as np
 from scipy.optimize import linear_sum_assignment
 
+from agb_common.results import ResultMapping
 from agb_controller.design_model import DesignModel, modal_frequencies
 
-__all__ = ["pd_matrix", "root_locus", "pid_discrete_matrix", "first_modes", "summary"]
+__all__ = ["pd_matrix", "root_locus", "pid_discrete_matrix", "first_modes", "summary", "RootLocus", "ModeSummary"]
+
+
+@dataclass(frozen=True, eq=False)
+class RootLocus(ResultMapping):
+    """Eigenvalue tracks [1/s] (rows: gain values, columns: the first pairs, Im > 0;
+    NaN once a root has left the oscillating set) under the Kp sweep ``kp``
+    [V/m] at ``kd_fixed`` [V s/m] and the Kd sweep ``kd`` [V s/m] at
+    ``kp_fixed`` [V/m], and whether the loop is stable at each value."""
+    kp: np.ndarray
+    kd: np.ndarray
+    kp_tracks: np.ndarray
+    kd_tracks: np.ndarray
+    kp_stable: np.ndarray
+    kd_stable: np.ndarray
+    kd_fixed: float
+    kp_fixed: float
+
+
+@dataclass(frozen=True, eq=False)
+class ModeSummary(ResultMapping):
+    """The first two oscillating pairs: ``eigenvalues`` [1/s], ``fn_hz`` [Hz], ``zeta`` [-]."""
+    eigenvalues: np.ndarray
+    fn_hz: np.ndarray
+    zeta: np.ndarray
 
 
 def _diag2(g) -> np.ndarray:
@@ -53,7 +79,7 @@ def first_modes(lam, n: int = 2) -> np.ndarray:
 
 
 def root_locus(dm: DesignModel, kp_values=None, kd_values=None, kp_fixed=0.0, kd_fixed=0.0,
-               n_modes: int = 2) -> dict:
+               n_modes: int = 2) -> RootLocus:
     """Tracks of the first ``n_modes`` eigenvalue pairs (Im > 0) under a Kp
     sweep (Kd = kd_fixed) and a Kd sweep (Kp = kp_fixed). Tracks follow each
     root continuously (nearest-neighbour assignment between steps); a root
@@ -86,8 +112,8 @@ def root_locus(dm: DesignModel, kp_values=None, kd_values=None, kp_fixed=0.0, kd
 
     kp_tr, kp_st = sweep([(kp, kd_fixed) for kp in kp_values])
     kd_tr, kd_st = sweep([(kp_fixed, kd) for kd in kd_values])
-    return {"kp": kp_values, "kd": kd_values, "kp_tracks": kp_tr, "kd_tracks": kd_tr,
-            "kp_stable": kp_st, "kd_stable": kd_st, "kd_fixed": kd_fixed, "kp_fixed": kp_fixed}
+    return RootLocus(kp=kp_values, kd=kd_values, kp_tracks=kp_tr, kd_tracks=kd_tr,
+                     kp_stable=kp_st, kd_stable=kd_st, kd_fixed=kd_fixed, kp_fixed=kp_fixed)
 
 
 def pid_discrete_matrix(F, G, C, kp, ki, kd, cutoff_hz: float, ts: float) -> np.ndarray:
@@ -114,8 +140,8 @@ def pid_discrete_matrix(F, G, C, kp, ki, kd, cutoff_hz: float, ts: float) -> np.
     return np.vstack([X, Inew, Dnew, E])
 
 
-def summary(lam_c) -> dict:
+def summary(lam_c) -> ModeSummary:
     """ωn [Hz] and ζ of the first two oscillating pairs of continuous eigenvalues."""
     fm = first_modes(lam_c, 2)
     wn, z = modal_frequencies(fm)
-    return {"eigenvalues": fm, "fn_hz": wn / (2 * math.pi), "zeta": z}
+    return ModeSummary(eigenvalues=fm, fn_hz=wn / (2 * math.pi), zeta=z)

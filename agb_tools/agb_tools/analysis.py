@@ -28,31 +28,71 @@ The phase is that of the 1X component relative to the encoder's zero
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
+from agb_common.results import ResultMapping
 from agb_tools.bag import BagError, BagReader, fields, read_bag
 
 __all__ = ["runup_arrays", "synchronous_amplitude", "envelope", "amplitude_at", "waterfall",
-           "RunupAccumulator", "RunupAnalysis", "analyze_runup", "runup_topics"]
+           "RunupAccumulator", "RunupAnalysis", "analyze_runup", "runup_topics",
+           "RunupRecord", "Envelope", "SyncAmplitude", "Waterfall"]
 
 TWO_PI = 2 * math.pi
 DISPLACEMENT = "agb_msgs/msg/DiscDisplacement"
 SPEED = "agb_msgs/msg/RotorSpeed"
 
 
+# -- typed results (read-only mappings over their fields, agb_common.results) ------------
+
+@dataclass(frozen=True, eq=False)
+class RunupRecord(ResultMapping):
+    """A run-up joined on ``step``: disc ``x``, ``y`` [m], ``omega`` [rad/s], encoder ``angle`` [rad]."""
+    step: np.ndarray
+    x: np.ndarray
+    y: np.ndarray
+    omega: np.ndarray
+    angle: np.ndarray
+
+
+@dataclass(frozen=True, eq=False)
+class Envelope(ResultMapping):
+    """Peak radial displacement ``peak`` [m] per window at its mean speed ``rpm``."""
+    rpm: np.ndarray
+    peak: np.ndarray
+
+
+@dataclass(frozen=True, eq=False)
+class SyncAmplitude(ResultMapping):
+    """1X amplitude [m] and phase [rad] of X and Y per window at its mean speed ``rpm``."""
+    rpm: np.ndarray
+    x_amp: np.ndarray
+    y_amp: np.ndarray
+    x_phase: np.ndarray
+    y_phase: np.ndarray
+
+
+@dataclass(frozen=True, eq=False)
+class Waterfall(ResultMapping):
+    """Spectra ``amp`` (n, m) [m] of n segments at speeds ``rpm`` (n,), frequencies ``freq_hz`` (m,)."""
+    rpm: np.ndarray
+    freq_hz: np.ndarray
+    amp: np.ndarray
+
+
 # -- whole-record reference implementation -------------------------------------------------
 
-def runup_arrays(bag: str | Path, namespace: str = "/agb") -> dict[str, np.ndarray]:
+def runup_arrays(bag: str | Path, namespace: str = "/agb") -> RunupRecord:
     recs = read_bag(bag, [f"{namespace}/displacement", f"{namespace}/speed"])
     d = fields(recs[f"{namespace}/displacement"], "step", "x", "y")
     s = fields(recs[f"{namespace}/speed"], "step", "omega", "angle")
     # align on the step index (both are published every step)
     common, i_d, i_s = np.intersect1d(d["step"], s["step"], return_indices=True)
-    return {"step": common, "x": d["x"][i_d], "y": d["y"][i_d],
-            "omega": s["omega"][i_s], "angle": s["angle"][i_s]}
+    return RunupRecord(step=common, x=d["x"][i_d], y=d["y"][i_d], omega=s["omega"][i_s], angle=s["angle"][i_s])
 
 
 def _windows(angle: np.ndarray, revs: int) -> list[slice]:
@@ -62,9 +102,9 @@ def _windows(angle: np.ndarray, revs: int) -> list[slice]:
     return [slice(a, b) for a, b in zip(edges[:-1], edges[1:]) if b - a >= 8]
 
 
-def synchronous_amplitude(a: dict[str, np.ndarray], revs: int = 4) -> dict[str, np.ndarray]:
+def synchronous_amplitude(a: Mapping[str, np.ndarray], revs: int = 4) -> SyncAmplitude:
     """1X amplitude [m] and phase [rad] of X and Y per window of ``revs`` revolutions."""
-    out = {k: [] for k in ("rpm", "x_amp", "y_amp", "x_phase", "y_phase")}
+    out: dict[str, list[float]] = {k: [] for k in ("rpm", "x_amp", "y_amp", "x_phase", "y_phase")}
     for sl in _windows(a["angle"], revs):
         e = np.exp(-1j * a["angle"][sl])
         for ax in ("x", "y"):
@@ -73,17 +113,17 @@ def synchronous_amplitude(a: dict[str, np.ndarray], revs: int = 4) -> dict[str, 
             out[f"{ax}_amp"].append(abs(c))
             out[f"{ax}_phase"].append(np.angle(c))
         out["rpm"].append(np.mean(a["omega"][sl]) * 60 / (2 * math.pi))
-    return {k: np.array(v) for k, v in out.items()}
+    return SyncAmplitude(**{k: np.array(v) for k, v in out.items()})
 
 
-def envelope(a: dict[str, np.ndarray], revs: int = 4) -> dict[str, np.ndarray]:
+def envelope(a: Mapping[str, np.ndarray], revs: int = 4) -> Envelope:
     """Peak radial displacement sqrt(x²+y²) [m] per window of ``revs`` revolutions."""
     r = np.hypot(a["x"], a["y"])
     rpm, peak = [], []
     for sl in _windows(a["angle"], revs):
         rpm.append(np.mean(a["omega"][sl]) * 60 / (2 * math.pi))
         peak.append(r[sl].max())
-    return {"rpm": np.array(rpm), "peak": np.array(peak)}
+    return Envelope(rpm=np.array(rpm), peak=np.array(peak))
 
 
 def amplitude_at(curve_rpm: np.ndarray, curve_val: np.ndarray, rpm: float) -> float:
@@ -103,8 +143,8 @@ def _spectra(segs: np.ndarray, dt: float, fmax: float):
     return f[keep], amp[:, keep]
 
 
-def waterfall(a: dict[str, np.ndarray], dt: float, window: float = 0.05, fmax: float = 600.0,
-              axis: str = "x") -> dict[str, np.ndarray]:
+def waterfall(a: Mapping[str, np.ndarray], dt: float, window: float = 0.05, fmax: float = 600.0,
+              axis: str = "x") -> Waterfall:
     """Spectra of one axis over consecutive windows of ``window`` seconds
     (Hann-windowed, amplitude-corrected, zero-padded to 4x): the waterfall of
     thesis Figs. 4.7-4.8. Returns ``rpm`` (n,), ``freq_hz`` (m,) and ``amp``
@@ -116,7 +156,7 @@ def waterfall(a: dict[str, np.ndarray], dt: float, window: float = 0.05, fmax: f
         raise ValueError(f"record of {len(sig)} samples is shorter than one {window} s window")
     f, amp = _spectra(sig[:nwin * n].reshape(nwin, n), dt, fmax)
     rpm = a["omega"][:nwin * n].reshape(nwin, n).mean(axis=1) * 60 / (2 * math.pi)
-    return {"rpm": rpm, "freq_hz": f, "amp": amp}
+    return Waterfall(rpm=rpm, freq_hz=f, amp=amp)
 
 
 # -- streaming implementation ----------------------------------------------------------------
@@ -139,22 +179,24 @@ class RunupAccumulator:
         self.n = 0
         self.max_radius = 0.0
         self.gaps = 0
-        self.last_step = None
+        self.last_step: int | None = None
         self._acc = 0.0                 # cumulative encoder angle [rad], summed as np.cumsum does
-        self._last_angle = None
-        self.curves = {k: [] for k in ("rpm", "peak", "x_amp", "y_amp", "x_phase", "y_phase")}
-        self._win = None                # index of the open window and its running sums
+        self._last_angle: float | None = None
+        self.curves: dict[str, list[float]] = {k: [] for k in ("rpm", "peak", "x_amp", "y_amp", "x_phase", "y_phase")}
+        self._win: int | None = None               # index of the open window and its running sums
         self._open_window(None)
         self.n_seg = max(16, int(round(wf_window / dt)))
         self._seg, self._seg_w, self._fill = np.empty(self.n_seg), np.empty(self.n_seg), 0
-        self.wf_rpm, self.wf_amp, self.wf_freq = [], [], None
+        self.wf_rpm: list[float] = []
+        self.wf_amp: list[np.ndarray] = []
+        self.wf_freq: np.ndarray | None = None
         self.orbit_targets = sorted(float(r) for r in orbit_rpm)
         self.orbit_revs, self.orbit_cap = float(orbit_revs), int(orbit_cap)
         self.orbits: list[dict] = []
-        self.peak_orbit = None
-        self._capture = None
-        self._crossed = set()
-        self._prev_rpm = None
+        self.peak_orbit: dict[str, Any] | None = None
+        self._capture: dict[str, Any] | None = None
+        self._crossed: set[float] = set()
+        self._prev_rpm: float | None = None
 
     # -- feeding --------------------------------------------------------------------
     def add(self, step, x, y, omega, angle) -> None:
@@ -193,7 +235,8 @@ class RunupAccumulator:
         self._win, self._n, self._so, self._peak = w, 0, 0.0, -1.0
         self._sx = self._sy = 0.0
         self._se = self._sxe = self._sye = 0j
-        self._cur, self._cur_n = [], 0
+        self._cur: list[tuple[np.ndarray, ...]] = []
+        self._cur_n = 0
 
     def _window(self, w, x, y, omega, angle, r) -> None:
         if w != self._win:
@@ -232,9 +275,9 @@ class RunupAccumulator:
             # 2 mean((x - mean x) e) = 2 (mean(x e) - mean(x) mean(e))
             rpm = self._so / n * 60 / TWO_PI
             for ax, s, se in (("x", self._sx, self._sxe), ("y", self._sy, self._sye)):
-                z = 2 * (se / n - (s / n) * (self._se / n))
-                c[f"{ax}_amp"].append(abs(z))
-                c[f"{ax}_phase"].append(math.atan2(z.imag, z.real))
+                zs = 2 * (se / n - (s / n) * (self._se / n))
+                c[f"{ax}_amp"].append(abs(zs))
+                c[f"{ax}_phase"].append(math.atan2(zs.imag, zs.real))
         c["rpm"].append(rpm)
         if self.peak_orbit is None or self._peak > self.peak_orbit["peak"]:
             self.peak_orbit = {"rpm": rpm, "peak": self._peak, "label": f"largest peak, {rpm:.0f} rpm",
@@ -310,10 +353,11 @@ class RunupAccumulator:
         c = {k: np.array(v) for k, v in self.curves.items()}
         wf = None
         if self.wf_amp:
-            wf = {"rpm": np.array(self.wf_rpm), "freq_hz": self.wf_freq, "amp": np.array(self.wf_amp)}
+            assert self.wf_freq is not None                 # set with the first spectrum
+            wf = Waterfall(rpm=np.array(self.wf_rpm), freq_hz=self.wf_freq, amp=np.array(self.wf_amp))
         orbits = self.orbits + ([self.peak_orbit] if self.peak_orbit is not None else [])
-        return {"envelope": {"rpm": c["rpm"], "peak": c["peak"]},
-                "sync": {k: c[k] for k in ("rpm", "x_amp", "y_amp", "x_phase", "y_phase")},
+        return {"envelope": Envelope(rpm=c["rpm"], peak=c["peak"]),
+                "sync": SyncAmplitude(**{k: c[k] for k in ("rpm", "x_amp", "y_amp", "x_phase", "y_phase")}),
                 "waterfall": wf, "orbits": orbits}
 
 
@@ -329,9 +373,9 @@ class RunupAnalysis:
     join_gaps: int                     # breaks in the step sequence of the joined record
     unmatched: int                     # steps with a displacement or a speed sample only
     max_radius: float                  # [m] over every sample
-    envelope: dict
-    sync: dict
-    waterfall: dict | None
+    envelope: Envelope
+    sync: SyncAmplitude
+    waterfall: Waterfall | None
     orbits: list = field(default_factory=list)
     waterfall_window: float = 0.1
 
@@ -386,8 +430,8 @@ class _Join:
 
     def __init__(self, block: int):
         self.block = block
-        self.pend = ({}, {})                 # step -> (x, y) / (omega, angle)
-        self.cols = [[] for _ in range(5)]
+        self.pend: tuple[dict[int, tuple[float, float]], ...] = ({}, {})   # step -> (x, y) / (omega, angle)
+        self.cols: list[list[float]] = [[] for _ in range(5)]
         self.unmatched = 0
 
     def put(self, which: int, k: int, a: float, b: float) -> bool:
@@ -401,7 +445,7 @@ class _Join:
             return False
         d, s = ((a, b), other) if which == 0 else (other, (a, b))
         c = self.cols
-        c[0].append(k), c[1].append(d[0]), c[2].append(d[1]), c[3].append(s[0]), c[4].append(s[1])
+        c[0].append(k); c[1].append(d[0]); c[2].append(d[1]); c[3].append(s[0]); c[4].append(s[1])
         return len(c[0]) >= self.block
 
     def take(self):
@@ -462,6 +506,7 @@ def analyze_runup(bag: str | Path, namespace: str | None = None, revs: int = 4, 
     if acc is None:
         raise BagError(f"{bag}: no step has both a displacement and a speed sample")
     res = acc.finish()
+    assert first is not None                                # acc exists: a displacement was read
     return RunupAnalysis(bag=bag, namespace=ns, dt=acc.dt, samples=acc.n, first_step=first[0],
                          last_step=acc.last_step, join_gaps=acc.gaps,
                          unmatched=join.unmatched + len(join.pend[0]) + len(join.pend[1]),

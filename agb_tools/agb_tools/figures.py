@@ -1,6 +1,7 @@
 """Figures (PNG) of agb results; matplotlib with the Agg backend."""
 from __future__ import annotations
 
+from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
@@ -47,7 +48,7 @@ def runup_envelope_figure(curves: dict, limit: float, path: str | Path, title: s
     return save_figure(fig, path)
 
 
-def waterfall_figure(wf: dict, path: str | Path, title: str = "") -> str:
+def waterfall_figure(wf: Mapping[str, Any], path: str | Path, title: str = "") -> str:
     """Waterfall (thesis Figs. 4.7-4.8): spectrum lines stacked by speed, with
     the 1X and 2X orders."""
     import numpy as np
@@ -70,7 +71,7 @@ def waterfall_figure(wf: dict, path: str | Path, title: str = "") -> str:
     return save_figure(fig, path)
 
 
-def sync_1x_figure(sync: dict, path: str | Path, title: str = "") -> str:
+def sync_1x_figure(sync: Mapping[str, Any], path: str | Path, title: str = "") -> str:
     """1X amplitude and phase against speed (Bode plot of the unbalance response)."""
     import numpy as np
     fig, (ax1, ax2) = _pyplot().subplots(2, 1, figsize=(8, 6), sharex=True)
