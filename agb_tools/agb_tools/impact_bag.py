@@ -41,8 +41,10 @@ plant's topics, so offline identification can be tested on it.
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -95,7 +97,10 @@ def read_impact_stream(bag: str | Path, namespace: str | None = None, dt: float 
     """The identification stream of a bag (see module doc)."""
     with BagReader(bag) as r:
         ns, t_d, t_s, t_f = _namespace(r, namespace)
-        disp, speed, force, stamps = {}, {}, {}, {}
+        disp: dict[int, Any] = {}
+        speed: dict[int, Any] = {}
+        force: dict[int, Any] = {}
+        stamps: dict[int, Any] = {}
         for topic, _, m in r.decoded([t for t in (t_d, t_s, t_f) if t]):
             k = int(m.step)
             if topic == t_d:
@@ -237,7 +242,7 @@ def refine_onsets(fit_fn, onsets, axes, signs, n: int, peak: float, duration: fl
     return best_on, best_res
 
 
-def write_impact_bag(path: str | Path, stream: dict, namespace: str = "/agb", overwrite: bool = False,
+def write_impact_bag(path: str | Path, stream: Mapping[str, Any], namespace: str = "/agb", overwrite: bool = False,
                      force_topic: bool = True) -> Path:
     """Write a hammer-test stream (:func:`agb_identification.experiment.impact_test`'s
     dict: y, angle, omega, force, dt) as a bag with the plant's topics and
@@ -250,8 +255,8 @@ def write_impact_bag(path: str | Path, stream: dict, namespace: str = "/agb", ov
     topics = {f"{ns}/displacement": DISPLACEMENT, f"{ns}/speed": SPEED}
     if force_topic:
         topics[f"{ns}/impact_force"] = IMPACT
-    y, ang, om, fo, dt = (np.asarray(stream[k]) for k in ("y", "angle", "omega", "force", "dt"))
-    dt = float(dt)
+    y, ang, om, fo = (np.asarray(stream[k]) for k in ("y", "angle", "omega", "force"))
+    dt = float(np.asarray(stream["dt"]))
 
     def cdr(msgtype, **v):
         return bytes(ts.serialize_cdr(new_message(ts, msgtype, **v), msgtype))

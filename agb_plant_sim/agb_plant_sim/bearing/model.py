@@ -76,7 +76,7 @@ class StaticResult:
     theta: np.ndarray = field(repr=False)
     z: np.ndarray = field(repr=False)
     pressure: np.ndarray = field(repr=False)
-    state: FilmState = field(repr=False, default=None)
+    state: FilmState | None = field(repr=False, default=None)
 
     @property
     def injected_total(self) -> float:
@@ -186,8 +186,8 @@ class GasBearing:
         g = c.grid
         self.grid = Grid.build(g.n_theta, g.n_z, self.L / self.R, [o.angle for o in self.orifices], self.r0 / self.R,
                                cluster_amp=g.cluster_amp, cluster_width=g.cluster_width, half=g.half)
-        W = [cell_weights(self.grid, self.R, o, g.subsamples) for o in self.orifices]
-        W = np.array(W) if W else np.zeros((0, self.grid.n))
+        weights = [cell_weights(self.grid, self.R, o, g.subsamples) for o in self.orifices]
+        W = np.array(weights) if weights else np.zeros((0, self.grid.n))
         self.solver = FilmSolver(self.grid, self.R, self.h0, self.mu, self.pa, self.rt, self.l0, W)
         self.tol = c.solver.tolerance
         self.maxit = c.solver.max_iterations

@@ -41,6 +41,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 import scipy.sparse as sp
@@ -67,13 +68,13 @@ class FilmState:
     edge_flow: float
     iterations: int
     residual: float
-    lu: object = field(repr=False, default=None)
-    jac: object = field(repr=False, default=None)
+    lu: Any = field(repr=False, default=None)      # scipy SuperLU factor of the Jacobian (None: not solved)
+    jac: Any = field(repr=False, default=None)     # the sparse Jacobian
     ex: float = 0.0
     ey: float = 0.0
     lam: float = 0.0
-    g: np.ndarray = field(repr=False, default=None)
-    ps: np.ndarray = field(repr=False, default=None)
+    g: np.ndarray | None = field(repr=False, default=None)
+    ps: np.ndarray | None = field(repr=False, default=None)
 
 
 class FilmSolver:
@@ -321,6 +322,7 @@ class FilmSolver:
     def d_residual_d_g(self, st: FilmState):
         """d(residual)/d(g_i) (n_orifices x n), g_i = src_scale * Cd_i."""
         P = st.P.ravel()
+        assert st.ps is not None, "a solved film state carries its supply pressures"
         return -(self.W * (P * (st.ps[:, None] - P)))
 
     def force_of(self, dP):

@@ -41,6 +41,7 @@ film thickness never falls below ``min_gap`` while the contact model
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import math
 
@@ -159,7 +160,8 @@ class TransientFilm:
         thickness in the fluxes and in the storage term, Cd(e), and the soft
         saturation of the film position."""
         sv = self.sv
-        st = FilmState(P, None, None, 0.0, 0, 0.0, ex=float(ev.e_film[0]), ey=float(ev.e_film[1]),
+        none: Any = None                  # force and flows: not part of this partial state (not read below)
+        st = FilmState(P, none, none, 0.0, 0, 0.0, ex=float(ev.e_film[0]), ey=float(ev.e_film[1]),
                        lam=lam, g=ev.g, ps=self.ps)
         rx, ry, phx, phy, _ = sv.d_residual_d_e(st)
         d = np.stack([rx, ry], axis=1) + self.c[:, None] * storage * np.stack([phx, phy], axis=1)
@@ -210,8 +212,12 @@ class FilmStepper:
         # retry of a failed step: start from the last accepted pressure (not the extrapolation, which can
         # overshoot by an order of magnitude near touchdown) and refactorise every iteration (full Newton)
         self.conservative = False
-        self._lu = self._Z = self._lu_storage = None
-        self.m_hist, self.P_hist, self.h_hist = [], [], []
+        self._lu: Any = None              # scipy SuperLU of the chord Jacobian
+        self._Z: Any = None
+        self._lu_storage: Any = None
+        self.m_hist: list[np.ndarray] = []
+        self.P_hist: list[np.ndarray] = []
+        self.h_hist: list[float] = []
 
     def reset(self, P, Hc) -> None:
         """Start from the film state P (n,) with cell film thickness Hc (no history)."""
@@ -300,6 +306,6 @@ class FilmStepper:
         self.P_hist = [P] + self.P_hist[:2]
         self.m_hist = [m1] + self.m_hist[:2]
         self.h_hist = [h] + self.h_hist[:1]
-        inj = float(np.sum(inj))
-        return dict(injected=inj, outflow=float(out), dmass_dt=dmdt, residual=inj - float(out) - dmdt)
+        inj_total = float(np.sum(inj))
+        return dict(injected=inj_total, outflow=float(out), dmass_dt=dmdt, residual=inj_total - float(out) - dmdt)
 

@@ -21,6 +21,7 @@ everywhere. ``CampbellResult.fallbacks`` counts the speeds solved in full.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from scipy.optimize import brentq
@@ -137,7 +138,7 @@ def campbell(model: RotorModel, speeds_rpm, n_modes: int = 8, bearings=None,
     Dn = np.full((ns, n_modes), "", dtype=object)
     bl = model.bearings if bearings is None else bearings
     freq_dep = any(getattr(b, "frequency_dependent", False) for b in bl)
-    batch = [None] * ns
+    batch: list[Any] = [None] * ns          # per speed: (lam, V, est, n_real) of the reduced solve, or None
     if method == "reduced" and not freq_dep:
         rr = _reduced_basis(model, n_modes, bearings)
         if rr is not None:

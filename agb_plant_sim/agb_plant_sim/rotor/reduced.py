@@ -64,7 +64,7 @@ def _bearing_dofs(model, bearings) -> np.ndarray:
     """Global DOFs on which the bearings (or any speed-dependent term) act: the
     translations of each bearing node plus the nonzero pattern of the bearing
     matrices at standstill and at an arbitrary speed."""
-    d = set()
+    d: set[int] = set()
     for b in bearings:
         d.update((4 * b.node, 4 * b.node + 1))
     for W in (0.0, 1000.0):
@@ -230,10 +230,10 @@ class ReducedRotor:
             nreal.append(int(np.sum(np.abs(la.imag) <= w0)))
         if not ok:
             return out
-        ok = np.array(ok)
+        sel = np.array(ok)
         lam = np.array(lams)                                        # (nk, n)
-        X, Y = _qep_vectors(Kr[ok], Cr[ok], lam)                    # (nk, r, n)
-        est = self._estimate(lam, X, Y, Om[ok])                     # (nk, n)
+        X, Y = _qep_vectors(Kr[sel], Cr[sel], lam)                  # (nk, r, n)
+        est = self._estimate(lam, X, Y, Om[sel])                    # (nk, n)
         shapes = self.T @ X                                          # (nk, ndof, n)
         for j, k in enumerate(ok):
             if np.all(est[j] <= tol):

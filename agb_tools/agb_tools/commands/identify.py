@@ -60,7 +60,7 @@ def _speeds(text: str) -> list[float]:
     return v
 
 
-def _options(idp, gap_default: float):
+def _options(idp, gap_default: float | None):
     """(hammer section, record section, gap, identify_stream options) of
     identification.yaml, every value range-checked (IdentificationConfig: the
     same checks and sample limits as the identifier node)."""

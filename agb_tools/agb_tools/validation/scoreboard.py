@@ -34,11 +34,11 @@ def cache_key(calibration: str, extra: dict | None = None) -> str:
         h.update(config_path(f).read_bytes())
     h.update(calibration.encode())
     h.update(json.dumps(extra or {}, sort_keys=True).encode())
-    pkgs = [Path(__file__).parent] + [Path(__import__(m).__file__).parent
+    pkgs = [Path(__file__).parent] + [Path(str(__import__(m).__file__)).parent
                                       for m in ("agb_plant_sim", "agb_controller")]
     for d in pkgs:
-        for f in sorted(d.rglob("*.py")):
-            h.update(f.read_bytes())
+        for src in sorted(d.rglob("*.py")):
+            h.update(src.read_bytes())
     return h.hexdigest()[:20]
 
 

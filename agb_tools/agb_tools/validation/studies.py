@@ -15,6 +15,8 @@ from __future__ import annotations
 
 import contextlib
 import math
+from collections.abc import Callable
+from typing import Any
 
 import numpy as np
 from scipy.optimize import brentq
@@ -79,13 +81,13 @@ def j1_tables() -> dict:
     for pb in (3, 5, 7):
         gu = GasBearing(overrides=J1_ONE + ["discharge.model=unity", f"injection.supply_pressure={pb}e5"])
         gp = GasBearing(overrides=J1_ONE + ["discharge.model=pressure", f"injection.supply_pressure={pb}e5"])
-        f, m, mc = [], [], []
+        fl, ml, mcl = [], [], []
         for e in J1_ECC:
             s = gu.static(e * gu.h0, 0.0, 10000 * RPM, voltages=0.0)
-            f.append(-s.force[0])
-            m.append(s.injected_total * 1e5)
-            mc.append(gp.static(e * gp.h0, 0.0, 10000 * RPM, voltages=0.0).injected_total * 1e5)
-        f, m, mc = map(np.array, (f, m, mc))
+            fl.append(-s.force[0])
+            ml.append(s.injected_total * 1e5)
+            mcl.append(gp.static(e * gp.h0, 0.0, 10000 * RPM, voltages=0.0).injected_total * 1e5)
+        f, m, mc = map(np.array, (fl, ml, mcl))
         q[f"j1_t3_{pb}bar"] = float(np.max(np.abs(f / np.array(J1_T3[pb]) - 1)))
         q[f"j1_t4_{pb}bar"] = float(np.max(np.abs(m / np.array(J1_T4[pb]) - 1)))
         q[f"j1_t5_{pb}bar"] = float(np.max(np.abs(mc / np.array(J1_CFD[pb]) - 1)))
@@ -142,12 +144,12 @@ def modal_7bar() -> dict:
     speeds = (2000.0, 3500.0, 5000.0)
     gb = _bearing("injection.supply_pressure=7.0e5")
     for v in (0.0, 5.0, 7.0):
-        fs, zs = [], []
+        fl, zl = [], []
         for rpm in speeds if v != 7.0 else (3000.0,):
             c, _ = _film(gb, W, rpm, v)
             f, z, _ = _modes(model, rpm, c)
-            fs.append(f); zs.append(z)
-        fs, zs = np.array(fs), np.array(zs)
+            fl.append(f); zl.append(z)
+        fs, zs = np.array(fl), np.array(zl)
         curves[f"four_{v:g}V"] = {"rpm": np.array(speeds if v != 7.0 else (3000.0,)), "f": fs, "zeta": zs}
         tag = f"{v:g}v"
         q[f"m7_{tag}_fb_min"], q[f"m7_{tag}_fb_max"] = float(fs[:, 0].min()), float(fs[:, 0].max())
@@ -166,12 +168,12 @@ def modal_7bar() -> dict:
     q["trend_z1_rise"] = float(min(z1[1] - z1[0], z1[2] - z1[1]))
     # one bottom injector, 5 V, 2-5 krpm
     g1 = _bearing("injection.supply_pressure=7.0e5", *ONE)
-    fs, zs = [], []
+    fl, zl = [], []
     for rpm in speeds:
         c, _ = _film(g1, W, rpm, 5.0)
         f, z, _ = _modes(model, rpm, c)
-        fs.append(f); zs.append(z)
-    fs, zs = np.array(fs), np.array(zs)
+        fl.append(f); zl.append(z)
+    fs, zs = np.array(fl), np.array(zl)
     curves["one_5V"] = {"rpm": np.array(speeds), "f": fs, "zeta": zs}
     q["one_fb_min"], q["one_fb_max"] = float(fs[:, 0].min()), float(fs[:, 0].max())
     q["one_ff_min"], q["one_ff_max"] = float(fs[:, 1].min()), float(fs[:, 1].max())
@@ -339,9 +341,9 @@ def controllers() -> dict:
         stable.append(bool(lam.real.max() < 0))
         fm_ = first_modes(lam, 2)
         zeta1.append(modal_frequencies(fm_)[1] if len(fm_) == 2 else np.array([np.nan, np.nan]))
-    stable = np.array(stable)
-    q["rl_kp_stable_fraction"] = float(stable.mean())
-    bad = np.nonzero(~stable)[0]
+    stable_a = np.array(stable)
+    q["rl_kp_stable_fraction"] = float(stable_a.mean())
+    bad = np.nonzero(~stable_a)[0]
     q["rl_kp_first_unstable"] = float(kps[bad[0]]) if len(bad) else 0.0
     kds = np.linspace(0.0, 250.0, 26)
     zk = np.array([modal_frequencies(first_modes(np.linalg.eigvals(pd_matrix(dm.Ar, dm.Br, dm.Cr, 0.0, kd)), 2))[1]
@@ -350,10 +352,10 @@ def controllers() -> dict:
     f_small = [modal_frequencies(first_modes(np.linalg.eigvals(pd_matrix(dm.Ar, dm.Br, dm.Cr, kp, 0.0)), 2))[0]
                for kp in (0.0, -0.1e6)]
     q["rl_kp_softens_hz"] = float(np.min(f_small[0] - f_small[1]) / (2 * math.pi))
-    curves["rootlocus"] = {"kp": kps, "stable": stable.astype(float), "zeta": np.array(zeta1)}
+    curves["rootlocus"] = {"kp": kps, "stable": stable_a.astype(float), "zeta": np.array(zeta1)}
     # damping growth at 7,000 rpm, full model, sampled-data loop; J4 Fig. 6 at 0 rpm
     lqr = design_from_params(cp)
-    stab = {k: [] for k in ("pid", "pid_retuned", "lqr")}
+    stab: dict[str, list[float]] = {k: [] for k in ("pid", "pid_retuned", "lqr")}
     fm = full_model(7000.0)
     FG = zoh(fm.A, np.hstack([fm.B, fm.E]), ts)
     Fd, Gd, Ed = FG[0], FG[1][:, :2], FG[1][:, 2:]
@@ -389,8 +391,10 @@ def controllers() -> dict:
         q[f"{k}_0rpm_growth"] = v[1]
         q[f"{k}_growth"] = float(max(v))
     f = np.linspace(20.0, 300.0, 561)
-    laws = {k: (lambda z, g=g: pid_controller_tf(z, g["kp"], g["ki"], g["kd"], g["cutoff_hz"], ts))
-            for k, g in pids.items()}
+    def pid_law(g: dict[str, Any]) -> Callable[[complex], Any]:
+        return lambda z: pid_controller_tf(z, g["kp"], g["ki"], g["kd"], g["cutoff_hz"], ts)
+
+    laws = {k: pid_law(g) for k, g in pids.items()}
     laws["lqr"] = lambda z: lqr_controller_tf(z, lqr)
     H = {"open": closed_loop_frf(0.0, f, None, ts=ts)["H"]}
     H.update({k: closed_loop_frf(0.0, f, law, ts=ts)["H"] for k, law in laws.items()})
@@ -463,9 +467,9 @@ def closed_loop_time() -> dict:
             if k >= n - int(0.1 / sim.dt):
                 xs.append(y); th.append(sim.angle)
                 sat += bool(np.any(ctrl.saturated))
-        xs, th = np.array(xs), np.array(th)
-        ph = np.exp(-1j * th)
-        amp[mode] = 2 * np.abs(np.mean(xs * ph[:, None], axis=0))      # 1X amplitude X, Y [m]
+        xa, tha = np.array(xs), np.array(th)
+        ph = np.exp(-1j * tha)
+        amp[mode] = 2 * np.abs(np.mean(xa * ph[:, None], axis=0))      # 1X amplitude X, Y [m]
         q[f"x1_{mode}_saturated_fraction"] = sat / len(xs)
     for mode in modes[1:]:
         # a 1X amplitude measured against a saturated actuator (the loop on the rail) is not the
@@ -480,13 +484,13 @@ def closed_loop_time() -> dict:
         sim.omega = sim.omega_target = 1000 * RPM
         sim.set_speed(11000 * RPM, 4000 * RPM)
         y = np.zeros(2)
-        rpm, peak, sat = [], [], 0
+        rpm_l, peak_l, sat = [], [], 0
         for _ in range(int(2.55 / sim.dt)):
             m = sim.step(ctrl.update(-y))
             sat += bool(np.any(ctrl.saturated))
             y = np.array([m["x"], m["y"]])
-            rpm.append(sim.omega / RPM); peak.append(math.hypot(*y))
-        rpm, peak = np.array(rpm), np.array(peak)
+            rpm_l.append(sim.omega / RPM); peak_l.append(math.hypot(*y))
+        rpm, peak = np.array(rpm_l), np.array(peak_l)
         q[f"runup_{mode}_peak_um"] = float(peak.max() * 1e6)
         q[f"runup_{mode}_peak_rpm"] = float(rpm[np.argmax(peak)])
         q[f"runup_{mode}_saturated_fraction"] = sat / len(rpm)
