@@ -26,6 +26,7 @@ Ranges (what makes a value meaningful, not what today's values happen to be):
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -58,7 +59,7 @@ class SampleLimits:
         lim = self.displacement if kind == "displacement" else self.force
         return abs(x) <= lim and abs(y) <= lim          # False for nan, too
 
-    def mask(self, y, angle, omega, force) -> np.ndarray:
+    def mask(self, y: np.ndarray, angle: np.ndarray, omega: np.ndarray, force: np.ndarray) -> np.ndarray:
         """Per sample: all values finite and inside the ranges (arrays (N, 2),
         (N,), (N,), (N, 2))."""
         with np.errstate(invalid="ignore"):
@@ -87,7 +88,7 @@ class IdentificationConfig:
     tol: float
     max_iter: int
     symmetric_mass: bool
-    band: tuple
+    band: tuple[float, float]
     buffer: float             # [s] kept by the node
     limits: SampleLimits
 
@@ -128,9 +129,9 @@ class IdentificationConfig:
             rest=r.float("rest", nonnegative=True, hi=buffer),
             peak=h.float("peak", positive=True, hi=limits.force), duration=duration,
             tol=_open_unit(f, "tolerance"), max_iter=f.int("max_iterations", lo=1, hi=10000),
-            symmetric_mass=f.bool("symmetric_mass"), band=tuple(band), buffer=buffer, limits=limits)
+            symmetric_mass=f.bool("symmetric_mass"), band=(band[0], band[1]), buffer=buffer, limits=limits)
 
-    def stream_options(self) -> dict:
+    def stream_options(self) -> dict[str, Any]:
         """Keyword arguments of :func:`agb_identification.pipeline.identify_stream`
         (besides the window)."""
         return dict(gap=self.gap, pre=self.pre, onset_threshold=self.onset_threshold,

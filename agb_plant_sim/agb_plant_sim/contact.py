@@ -20,6 +20,7 @@ Values and provenance: ``plant.yaml`` ``fe_nonlinear.contact``.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -62,7 +63,7 @@ class SleeveContact:
     journal_radius: float
     slip_regularisation: float
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         for k in ("radius", "stiffness", "journal_radius", "slip_regularisation"):
             v = getattr(self, k)
             if not (math.isfinite(v) and v > 0):
@@ -72,7 +73,7 @@ class SleeveContact:
             if not (math.isfinite(v) and v >= 0):
                 raise ValueError(f"contact {k} must be finite and non-negative, got {v}")
 
-    def force(self, e, v, omega: float) -> tuple[np.ndarray, np.ndarray, float, float]:
+    def force(self, e: Sequence[float] | np.ndarray, v: Sequence[float] | np.ndarray, omega: float) -> tuple[np.ndarray, np.ndarray, float, float]:
         """(F (2,), dF/d[e, v] (2, 4), normal force N, friction force -mu N tanh) on the
         journal at position ``e`` [m], velocity ``v`` [m/s], speed ``omega`` [rad/s]."""
         out = self.force_scalar(float(e[0]), float(e[1]), float(v[0]), float(v[1]), float(omega))
@@ -81,7 +82,8 @@ class SleeveContact:
         fx, fy, J, N, fr = out
         return np.array([fx, fy]), np.array(J).reshape(2, 4), N, fr
 
-    def force_scalar(self, ex: float, ey: float, vx: float, vy: float, omega: float):
+    def force_scalar(self, ex: float, ey: float, vx: float, vy: float,
+                     omega: float) -> tuple[float, float, list[float], float, float] | None:
         """Scalar form of :meth:`force`: None without contact, else (Fx, Fy, J as a
         flat row-major list of 8, N, friction)."""
         r = math.hypot(ex, ey)

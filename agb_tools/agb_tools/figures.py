@@ -13,7 +13,7 @@ __all__ = ["runup_envelope_figure", "waterfall_figure", "save_figure", "sync_1x_
            "plot_campbell", "plot_unbalance", "touchdown_figure"]
 
 
-def save_figure(fig, path, dpi: int = 120) -> str:
+def save_figure(fig: Any, path: str | Path, dpi: int = 120) -> str:
     """Lay out, write (creating the folder) and close a figure; returns the path."""
     path = Path(path)
     fig.tight_layout()
@@ -27,7 +27,7 @@ _STYLE = {"off": dict(color="0.35", ls="--"), "p": dict(color="tab:orange"),
           "pid_retuned": dict(color="tab:purple"), "lqr_scheduled": dict(color="tab:red", ls="-.")}
 
 
-def runup_envelope_figure(curves: dict, limit: float, path: str | Path, title: str = "") -> str:
+def runup_envelope_figure(curves: dict[str, Any], limit: float, path: str | Path, title: str = "") -> str:
     """Run-up envelope (J4 Fig. 9 style): peak radial disc displacement and
     1X amplitude against speed, one line per controller mode."""
     fig, (ax1, ax2) = _pyplot().subplots(2, 1, figsize=(8, 7), sharex=True)
@@ -88,7 +88,7 @@ def sync_1x_figure(sync: Mapping[str, Any], path: str | Path, title: str = "") -
     return save_figure(fig, path)
 
 
-def orbits_figure(orbits: list, path: str | Path, limit: float | None = None, title: str = "") -> str:
+def orbits_figure(orbits: list[dict[str, Any]], path: str | Path, limit: float | None = None, title: str = "") -> str:
     """Disc orbits (Y horizontal, X vertical and positive down) at several speeds."""
     import numpy as np
     n = max(1, len(orbits))
@@ -113,7 +113,7 @@ def orbits_figure(orbits: list, path: str | Path, limit: float | None = None, ti
     return save_figure(fig, path)
 
 
-def hysteresis_axes(ax: Any, ol: dict, cl: dict, w_ol: float, w_cl: float, u_max: float,
+def hysteresis_axes(ax: Any, ol: dict[str, Any], cl: dict[str, Any], w_ol: float, w_cl: float, u_max: float,
                     travel: float, source: str = "", xlabel: str = "Input voltage [V]") -> None:
     """Thesis Fig. 2.9 on ``ax``: settled valve position against the stair voltage, open
     loop (``ol``) and with the PD loop (``cl``), hysteresis widths ``w_*`` as fractions of
@@ -130,7 +130,7 @@ def hysteresis_axes(ax: Any, ol: dict, cl: dict, w_ol: float, w_cl: float, u_max
     ax.grid(True, alpha=0.3)
 
 
-def touchdown_figure(runs: dict, clearance: float, path: str | Path, title: str = "") -> str:
+def touchdown_figure(runs: dict[str, Any], clearance: float, path: str | Path, title: str = "") -> str:
     """Journal orbits in the bearing with the sleeve (contact circle, radius
     ``clearance`` [m]) and the contact force against speed, one line per
     controller mode. ``runs[mode]`` = dict of arrays ``ex``, ``ey`` [m],

@@ -17,11 +17,12 @@ from __future__ import annotations
 import math
 import sys
 from pathlib import Path
+from typing import Any
 
 from agb_tools.cli import Result, UserError
 
 
-def register(sub, common):
+def register(sub: Any, common: Any) -> None:
     p = sub.add_parser("analyze", parents=[common],
                        help="envelope, 1X, orbits and waterfall of a recorded run-up bag")
     p.add_argument("--bag", type=Path, required=True, help="run-up bag folder")
@@ -49,7 +50,7 @@ def _speeds(text: str) -> list[float]:
     return v
 
 
-def run(args) -> Result:
+def run(args: Any) -> Result:
     from agb_common.params import load
     from agb_tools.analysis import analyze_runup
     from agb_tools.bag import BagError
@@ -66,7 +67,7 @@ def run(args) -> Result:
         "limits.displacement", positive=True)
     show = not (args.quiet or args.json)
 
-    def progress(frac):
+    def progress(frac: float) -> None:
         if show:
             print(f"[{frac * 100:5.1f} %] reading {args.bag}", file=sys.stderr, flush=True)
     try:

@@ -9,11 +9,12 @@ makes its own key per run and needs none.
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Any
 
 from agb_tools.cli import Result, UserError
 
 
-def register(sub, common):
+def register(sub: Any, common: Any) -> None:
     p = sub.add_parser("key", help="loop key files (message authentication of the loop)")
     ss = p.add_subparsers(dest="action", required=True)
     s = ss.add_parser("new", parents=[common], help="write a new random loop key (mode 0600)")
@@ -21,7 +22,7 @@ def register(sub, common):
     s.set_defaults(func=new)
 
 
-def new(args) -> Result:
+def new(args: Any) -> Result:
     from agb_common.loop_auth import KeyError_, write_key
     try:
         write_key(args.path)

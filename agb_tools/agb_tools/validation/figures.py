@@ -7,7 +7,8 @@ from typing import Any
 
 import numpy as np
 
-from agb_tools.figures import _pyplot, save_figure
+from agb_tools.figures import save_figure
+from agb_tools.plotting import pyplot as _pyplot
 
 __all__ = ["validation_figures"]
 
