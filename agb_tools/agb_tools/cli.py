@@ -15,11 +15,14 @@ and other user errors into a one-line message and exit status 2.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import importlib
 import json
 import math
+import os
 import pkgutil
 import sys
+from collections.abc import Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -109,12 +112,36 @@ def _select_calibration(args: argparse.Namespace) -> None:
         args.overrides = rest
 
 
+@contextlib.contextmanager
+def _stdout_kept_for_json(active: bool) -> Iterator[None]:
+    """With ``--json`` stdout carries the JSON document alone: while the command
+    runs, file descriptor 1 points at stderr, so what libraries write there
+    directly (Fast DDS' log, e.g. its shared-memory transport errors) goes to
+    stderr instead of into the document."""
+    try:
+        saved = os.dup(1) if active else None
+    except OSError:                      # no stdout at all: nothing to keep clean
+        saved = None
+    if saved is None:
+        yield
+        return
+    sys.stdout.flush()
+    os.dup2(2, 1)
+    try:
+        yield
+    finally:
+        sys.stdout.flush()
+        os.dup2(saved, 1)
+        os.close(saved)
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     try:
         _select_calibration(args)
-        result = args.func(args)
+        with _stdout_kept_for_json(bool(getattr(args, "json", False))):
+            result = args.func(args)
     except (ParamError, UserError) as exc:
         print(f"agb: error: {exc}", file=sys.stderr)
         return 2
@@ -134,7 +161,6 @@ def main(argv: list[str] | None = None) -> int:
                 print(f"figure: {fig}")
         sys.stdout.flush()
     except BrokenPipeError:          # `agb ... | head`: the reader left, not an error
-        import os
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
     return 0
 
