@@ -4,7 +4,7 @@
     python scripts/import_graph.py [ROOT] [--json]
 
 Prints which package imports which (at module level, and inside functions:
-lazy), and the boundary findings that tests/test_package_boundaries.py keeps
+lazy), and the boundary findings that tests/project/test_package_boundaries.py keeps
 at zero:
 
 * a cross-package import of a private module or name (``_x``);

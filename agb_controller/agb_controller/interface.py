@@ -1,7 +1,7 @@
 """The interface every agb controller implements (PID, P, off, LQR state feedback).
 
 The controller node and the run-up tools hold a :class:`Controller`; each
-mode's class satisfies it structurally (``tests/test_interfaces.py`` checks
+mode's class satisfies it structurally (``tests/agb_controller/test_interfaces.py`` checks
 every mode that :func:`agb_controller.pid.build_controller` builds).
 """
 from __future__ import annotations

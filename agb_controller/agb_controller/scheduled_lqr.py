@@ -29,7 +29,7 @@ Interpolation
     across design points by construction (no state transformation, no jump at a
     grid speed). Stability between design points is NOT implied by stability at
     them; :func:`agb_controller.margins.speed_sweep` checks the frozen-speed
-    closed loop on a fine grid (tests/test_scheduled_lqr.py, 250 rpm).
+    closed loop on a fine grid (tests/agb_controller/test_scheduled_lqr.py, 250 rpm).
 
 Bumpless mode switching
     :meth:`ScheduledStateFeedbackController.bumpless` (and the single-point

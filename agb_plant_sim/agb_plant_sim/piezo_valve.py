@@ -81,7 +81,7 @@ disables it) :class:`FourValves` with static stacks runs one command (pairing, l
 PD, hysteresis, the published state) as one compiled call instead of about forty
 numpy operations; the same arithmetic per stack, the play operators' weighted sum
 in index order (the numpy path's BLAS product may group it otherwise): equal to the
-numpy path to 1e-12 (``tests/test_piezo_valve.py``). The numpy path is the fallback.
+numpy path to 1e-12 (``tests/agb_plant_sim/test_piezo_valve.py``). The numpy path is the fallback.
 """
 from __future__ import annotations
 

@@ -1,7 +1,7 @@
 """The interface every plant model implements behind :class:`agb_plant_sim.plant.PlantSimulation`
 (``equivalent_2dof``, ``fe_linear``, ``fe_reduced``, ``fe_nonlinear``).
 
-``tests/test_interfaces.py`` checks each model that ``plant.yaml``'s ``model``
+``tests/agb_controller/test_interfaces.py`` checks each model that ``plant.yaml``'s ``model``
 selects against :class:`PlantModel`.
 """
 from __future__ import annotations

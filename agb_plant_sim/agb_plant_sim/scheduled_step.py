@@ -15,7 +15,7 @@ preallocated buffers: the two brackets' operators are adjacent in the (ns, m, k)
 table, so ``S[i:i+2]`` is one (2m x k) matrix and a sample is one BLAS product
 plus three in-place ufuncs (no temporaries). The sums are grouped differently
 from the former ``Ad @ z + Ed @ f``, so results agree to round-off (about 1e-16
-relative), not bit for bit (``tests/test_scheduled_step.py``).
+relative), not bit for bit (``tests/agb_plant_sim/test_scheduled_step.py``).
 
 Compiled path (optional): with numba importable (``pip install agb[fast]``, which
 ``scripts/setup.sh`` installs) the whole sample is one call of a compiled kernel

@@ -3,7 +3,7 @@
 Each test is one row: the input, what the node must do (refuse with a reason,
 count it, keep running, lose nothing else), checked over the middleware with
 the nodes spun by a real executor. The identifier rows use the known 2-DOF
-model of tests/test_identifier_node.py, so a fit that still happens is checked
+model of tests/agb_identification/test_identifier_node.py, so a fit that still happens is checked
 against the model's own modes.
 """
 from __future__ import annotations
@@ -30,7 +30,7 @@ W = 3000 * math.pi / 30
 
 def _stream(n_ref=150, n_win=600):
     """Reference, vertical and horizontal impact of the 2-DOF model at 3,000 rpm with
-    a 1X run-out on the encoder angle (as tests/test_identifier_node.py)."""
+    a 1X run-out on the encoder angle (as tests/agb_identification/test_identifier_node.py)."""
     n = n_ref + 2 * n_win
     pulse = half_sine(50.0, 1e-3, DT)
     force = np.zeros((n, 2))

@@ -108,7 +108,7 @@ lqr_scheduled:
   # Grid: the plant's speed range 0-12,000 rpm (plant.yaml fe_linear.max_rpm, the rig's top speed),
   # 1,000 rpm apart (chosen: the gains change smoothly with speed on the calibrated rig: |K| 0.696e6 at
   # 0 rpm ... 0.732e6 at 12,000 rpm, per channel ux +24 %, uy -10 %; first modes 117/125 -> 118/129 Hz;
-  # the closed loop with the valves is checked at every 250 rpm, tests/test_margins.py: stable, first-pair
+  # the closed loop with the valves is checked at every 250 rpm, tests/agb_controller/test_margins.py: stable, first-pair
   # damping 0.30-0.33). Measured (docs/notes/issue-14.md): it does NOT bring the 1X response past 10 krpm
   # below the uncontrolled one (1.11-1.35 x off, single-point 1.15-1.30 x): the cause is J4's integral
   # weights, not the design speed.

@@ -111,7 +111,7 @@ loop:
   #              -> piezo valves with their local PD loop -> gas film (thesis sec. 2.3, 2.2.4.2),
   #              each a node of its own, lock-stepped per sample (plant_node.py);
   #   internal - the same valve model stepped inside the plant process (one hop less; for fast
-  #              studies): the same trajectories to round-off (tests/test_valve_loop.py).
+  #              studies): the same trajectories to round-off (tests/agb_tools/test_valve_loop.py).
   valves: node
 
 step:

@@ -59,7 +59,7 @@ shaft:
   # frequencies of J2 ("w1..w4 = 120, 140, 269, 290 Hz"). Exact least-squares fit
   # gave 70.3 mm and 37.0 mm, rounded to 70 and 37 mm (kxx, kyy = 3.0 / 4.8e6 N/m
   # give all four at 3 krpm). Consistency with the MRE bearing (bench/
-  # calib_rotor_bearing.py, tests/test_rotor_bearing_calibration.py): at the nominal
+  # calib_rotor_bearing.py, tests/agb_plant_sim/test_rotor_bearing_calibration.py): at the nominal
   # 25 um clearance its film is 15.7 / 16.1e6 N/m at 7 bar (pair 169/176 Hz, 1X
   # criticals 9,020/9,730 rpm at 4 bar); the calibration in force (config/
   # calibration.yaml `fitted`: 25 um, valve law n = 2.09, the housing support below at

@@ -13,7 +13,7 @@ moves on its own 2 DOFs (X, Y)::
 so the valve force acts between journal and housing, too. Units SI: mass kg,
 stiffness N/m, damping N s/m, per direction (X vertical, Y horizontal).
 
-Closed forms this module is checked against (tests/test_bearing_support.py):
+Closed forms this module is checked against (tests/agb_plant_sim/test_bearing_support.py):
 static series stiffness ``k_f k / (k_f + k)``; the frequency-domain
 condensation ``Z_eq = Z_f - Z_f (Z_f + Z_s)^-1 Z_f`` with
 ``Z_s = k + i w c - w^2 m_h`` (:func:`condensed_impedance`), which the FE model

@@ -23,7 +23,7 @@ _PID = ("J4's PID diverges statically in Y: KpY B*yy = 0.34e6 V/m x 8.4 N/V = 2.
         "horizontal stiffness of film + housing at 4 bar (real pole +183 1/s at 7,000 rpm, +286 1/s at 0 rpm)")
 MISSES: dict[str, str] = {
     "J1-T3-3bar": "+10.9 % at 60 % vs 5 %: the thesis' 3 bar column lacks the 10 krpm self-acting force "
-                  "(its F60/F20 = 0.74 equals this model's at 2 krpm; tests/test_bearing_thesis.py)",
+                  "(its F60/F20 = 0.74 equals this model's at 2 krpm; tests/agb_plant_sim/test_bearing_thesis.py)",
     "J1-T4-3bar": "5.07 % vs 5 % (3 bar, 20 %): l0 = 9 mm was fitted to the CFD flows (Table 5), not to Table 4",
     "J1-T5": "5.006 % vs J1's 'under 5 %' (7 bar, 20 %): the l0 = 9 mm fit balances the three pressures",
     "Fig4.1-6bar": "+10.8..+14.5 um vs the plotted -6..+8 um: one bottom injector (J1's Cd 0.0097, l0 9 mm) at the "

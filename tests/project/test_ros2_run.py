@@ -15,7 +15,7 @@ from pathlib import Path
 
 import pytest
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 PROJECT = tomllib.loads((ROOT / "pyproject.toml").read_text())
 NODES = [(pkg, exe) for pkg, exes in PROJECT["tool"]["agb"]["nodes"].items() for exe in exes]
 

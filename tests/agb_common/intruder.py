@@ -1,6 +1,6 @@
-"""A hostile second process for the security tests (tests/test_loop_security.py).
+"""A hostile second process for the security tests (tests/agb_common/test_loop_security.py).
 
-    python tests/intruder.py NAMESPACE N
+    python tests/agb_common/intruder.py NAMESPACE N
 
 Joins the ROS domain of the run (ROS_DOMAIN_ID from the environment, no loop
 key), listens to the run's topics in NAMESPACE, and as soon as it has seen

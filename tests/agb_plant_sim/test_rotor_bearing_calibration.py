@@ -101,7 +101,7 @@ def test_bstar_over_k_is_set_by_h0_and_the_valve_law(rig):
     orifice (conductance G_o(u)) feeding a film (G_f ~ h^3) the pressure
     between them depends on G_o/G_f only, so B*/K = (dlnG_o/du)/(dlnG_f/dh)
     = (h0/3) n/(uT - u0), independent of the supply pressure and of the Cd
-    scale (and of any support in series, tests/test_bearing_support.py).
+    scale (and of any support in series, tests/agb_plant_sim/test_bearing_support.py).
     The MRE (distributed pressure, gravity eccentricity) gives 0.6-1 of the
     lumped value (measured 0.69-0.87), 3.4 % / 0.4 % change for a Cd scale of
     0.5 (tolerance 5 %), and B*/K x1.9-2.0 from n = 1 to 2."""

@@ -9,7 +9,7 @@ from rclpy.node import Node
 
 pytestmark = pytest.mark.ros
 
-MSG_DIR = Path(__file__).resolve().parents[1] / "agb_msgs" / "msg"
+MSG_DIR = Path(__file__).resolve().parents[2] / "agb_msgs" / "msg"
 MSGS = sorted(p.stem for p in MSG_DIR.glob("*.msg"))
 
 

@@ -20,7 +20,7 @@ from agb_plant_sim.rotor.rig import (build_rig, gas_bearing_static_load, gravity
 RPM = np.pi / 30
 # The rotor FE model of issue 3 as the thesis builds it (sec. 3.2): gas bearing rigidly mounted. The active
 # calibration (config/calibration.yaml) may put the housing on a flexible support; that element is verified in
-# tests/test_bearing_support.py, the calibrated rig in tests/test_validation_scoreboard.py.
+# tests/agb_plant_sim/test_bearing_support.py, the calibrated rig in tests/agb_tools/test_validation_scoreboard.py.
 RIGID = {"gas_bearing.support.enabled": False}
 SPEEDS = np.linspace(0, 12000, 25)
 D0 = np.eye(2) * 250.0

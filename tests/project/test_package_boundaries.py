@@ -14,7 +14,7 @@ from pathlib import Path
 
 import pytest
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 _spec = importlib.util.spec_from_file_location("import_graph", ROOT / "scripts" / "import_graph.py")
 assert _spec and _spec.loader
 import_graph = importlib.util.module_from_spec(_spec)
@@ -89,3 +89,16 @@ def test_import_graph_script_runs() -> None:
                        text=True, timeout=60)
     assert r.returncode == 0, r.stderr
     assert "another package's YAML by short name: 0" in r.stdout
+
+
+def test_tests_are_arranged_like_the_source() -> None:
+    """tests/<package>/ per package (agb_msgs included), tests/faults/ for the fault
+    matrix across nodes, tests/project/ for repo-wide checks; none left at the top."""
+    allowed = set(LAYERS) | {"agb_msgs", "faults", "project"}
+    tests = ROOT / "tests"
+    top = sorted(p.name for p in tests.glob("test_*.py"))
+    assert not top, f"test files at the top of tests/: {top} (move them to tests/<package>/)"
+    folders = {p.parent.relative_to(tests).parts[0] for p in tests.rglob("test_*.py")}
+    assert folders <= allowed, folders - allowed
+    assert set(LAYERS) <= folders
+

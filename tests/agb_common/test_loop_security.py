@@ -1,6 +1,6 @@
 """Issue 16 must-show: a second process forging loop messages during a run-up.
 
-The intruder (tests/intruder.py, its own process, no key) copies the genuine
+The intruder (tests/agb_common/intruder.py, its own process, no key) copies the genuine
 tags (sender, session and MAC) off the run's topics and publishes forged and
 replayed valve commands, speed commands, displacements, valve states and
 loop_peers announcements while the plant steps. The run's bag must hold the

@@ -5,7 +5,7 @@ loop and with the local PD loop, read back from the bags alone.
 
 References: sec. 2.2.4.2 "equilibrium position can change approx. 15 % due to
 the hysteresis" (issue 5's band 15 +/- 2 % of travel, as
-tests/test_piezo_valve.py), and the PD loop removing it (under 2 %, issue 5).
+tests/agb_plant_sim/test_piezo_valve.py), and the PD loop removing it (under 2 %, issue 5).
 Verification: the recorded extensions equal the valve core (FourValves) fed
 the same commands in this process, exactly (the node adds transport only)."""
 from __future__ import annotations
