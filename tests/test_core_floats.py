@@ -171,3 +171,24 @@ def test_measure_is_measurement_as_a_tuple():
     t = s.measure()
     assert t == (m["step"], m["x"], m["y"], m["omega"], m["angle"])
     assert all(type(v) is float for v in t[1:]) and type(t[0]) is int
+
+
+def test_lqr_gains_come_from_the_disk_cache_bit_identical(tmp_path, monkeypatch):
+    """The second design of the same model reads dlqr's and place_poles' results from the
+    cache (keyed on the exact inputs): the same arrays; an unreadable file is recomputed."""
+    from agb_controller import lqr
+    dm = build_controller("lqr").d.dm
+    monkeypatch.setenv("AGB_CACHE_DIR", str(tmp_path))
+    a = lqr.design_lqr(dm, observer_speed=0.3)
+    files = list(tmp_path.glob("lqr_gains_*.npz"))
+    assert len(files) == 1
+    import sys
+    with monkeypatch.context() as m:
+        m.setitem(sys.modules, "control", None)           # a cache hit needs no python-control
+        b = lqr.design_lqr(dm, observer_speed=0.3)
+    for name in ("K", "Ki", "L", "S", "reg_poles", "obs_poles"):
+        assert np.array_equal(getattr(a, name), getattr(b, name)), name
+    files[0].write_bytes(b"not an npz")
+    c = lqr.design_lqr(dm, observer_speed=0.3)
+    assert np.array_equal(a.K, c.K) and np.array_equal(a.L, c.L)
+    assert len(list(tmp_path.glob("lqr_gains_*.npz"))) == 1

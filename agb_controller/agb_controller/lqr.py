@@ -87,11 +87,65 @@ def augmented(F, G, C):
     return Fa, Ga
 
 
-def design_lqr(dm: DesignModel, R1=J4_R1, R2=(1.0, 1.0), observer_poles=J4_OBSERVER_POLES,
-               state_unit: float = 1e-4, observer_speed: float = 1.0) -> LQRDesign:
+def _gains_cache_path(arrays) -> object:
+    """Disk-cache file of the gains for these exact input arrays (and library versions), or
+    None when the cache folder is not writable (``bearing.table.cache_dir``: $AGB_CACHE_DIR,
+    else ~/.cache/agb)."""
+    import hashlib
+    from importlib.metadata import version
+
+    from agb_plant_sim.bearing.table import cache_dir
+    h = hashlib.sha256(f"lqr-gains-1|{version('control')}|{version('scipy')}|{np.__version__}".encode())
+    for a in arrays:
+        a = np.ascontiguousarray(a)
+        h.update(f"{a.dtype.str}{a.shape}".encode())
+        h.update(a.tobytes())
+    d = cache_dir()
+    try:
+        d.mkdir(parents=True, exist_ok=True)
+    except OSError:
+        return None
+    return d / f"lqr_gains_{h.hexdigest()[:20]}.npz"
+
+
+def _lqr_and_observer_gains(Fa, Ga, Q, R2, F, C, poles):
+    """(Ka, S, E) of ``control.dlqr(Fa, Ga, Q, R2)`` and the observer gain of
+    ``scipy.signal.place_poles(F.T, C.T, poles)``, from a disk cache keyed on the exact
+    input bytes: a warm start of the main job imports neither python-control nor
+    scipy.signal (about 2 s) and skips both solves; the cached arrays are those the
+    solves gave for these inputs, so the design is bit-identical."""
+    path = _gains_cache_path((Fa, Ga, Q, R2, F, C, poles))
+    if path is not None and path.is_file():
+        try:
+            with np.load(path) as z:
+                return z["Ka"], z["S"], z["E"], z["L"]
+        except (OSError, ValueError, KeyError):
+            pass                                     # unreadable: recompute and rewrite
     import control
     from scipy.signal import place_poles
 
+    Ka, S, E = control.dlqr(Fa, Ga, Q, R2)
+    with warnings.catch_warnings():
+        # YT's robustness iteration may stop early ("convergence was not reached"):
+        # the poles are still placed; checked by design_lqr
+        warnings.simplefilter("ignore", UserWarning)
+        L = place_poles(F.T, C.T, poles).gain_matrix.T
+    Ka, S, E, L = (np.asarray(a) for a in (Ka, S, E, L))
+    if path is not None:
+        import os
+        import tempfile
+        try:
+            fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".npz")
+            with os.fdopen(fd, "wb") as f:
+                np.savez(f, Ka=Ka, S=S, E=E, L=L)
+            os.replace(tmp, path)
+        except OSError:
+            pass                                     # read-only cache: the design still stands
+    return Ka, S, E, L
+
+
+def design_lqr(dm: DesignModel, R1=J4_R1, R2=(1.0, 1.0), observer_poles=J4_OBSERVER_POLES,
+               state_unit: float = 1e-4, observer_speed: float = 1.0) -> LQRDesign:
     n = dm.F.shape[0]
     R1 = np.asarray(R1, float)
     R1 = np.diag(R1) if R1.ndim == 1 else R1
@@ -110,14 +164,8 @@ def design_lqr(dm: DesignModel, R1=J4_R1, R2=(1.0, 1.0), observer_poles=J4_OBSER
     poles = poles ** observer_speed
     Fa, Ga = augmented(dm.F, dm.G, dm.Cr)
     Q = R1 / state_unit ** 2
-    Ka, S, E = control.dlqr(Fa, Ga, Q, R2)
-    Ka = np.asarray(Ka)
+    Ka, S, E, L = _lqr_and_observer_gains(Fa, Ga, Q, R2, dm.F, dm.Cr, poles)
     K, Ki = Ka[:, :n], -Ka[:, n:]
-    with warnings.catch_warnings():
-        # YT's robustness iteration may stop early ("convergence was not reached"):
-        # the poles are still placed; checked below
-        warnings.simplefilter("ignore", UserWarning)
-        L = place_poles(dm.F.T, dm.Cr.T, poles).gain_matrix.T
     placed = np.sort_complex(np.linalg.eigvals(dm.F - L @ dm.Cr))
     if np.max(np.abs(placed - np.sort_complex(poles.astype(complex)))) > 1e-3:
         raise RuntimeError(f"observer pole placement failed: wanted {poles}, got {placed}")
