@@ -71,12 +71,25 @@ def fe_linear():
     return FELinearPlant(p, p.float("step.dt"))
 
 
-def test_fe_linear_run_matches_the_former_step(fe_linear):
+def _paths():
+    """The numpy path, and the compiled kernel when numba is installed."""
+    from agb_common import jit
+    return [False] + ([True] if jit.available() else [])
+
+
+def _on_path(pl, compiled):
+    pl.core = ScheduledStep(pl.core.S, pl.B_inj, pl.bias, compiled=compiled)
+    assert pl.core.compiled is compiled
+    return pl
+
+
+@pytest.mark.parametrize("compiled", _paths())
+def test_fe_linear_run_matches_the_former_step(fe_linear, compiled):
     """The 144(+4)-state plant over a 2,000-step ramp through the whole grid with random
     voltages and disc forces: each step equal to the former formula's step from the same
     state to round-off (over the run the two drift apart by the accumulated round-off,
     6e-12 of the state after 2,000 steps)."""
-    pl = fe_linear
+    pl = _on_path(fe_linear, compiled)
     rng = np.random.default_rng(2)
     pl.z = 0.0
     z = np.zeros(pl.n)
@@ -95,10 +108,11 @@ def test_fe_linear_run_matches_the_former_step(fe_linear):
     assert np.array_equal(pl.journal(), _blend(pl.eq, pl._i, pl._w) + pl.z[pl.i_journal] - pl.z[pl.i_housing])
 
 
-def test_fe_reduced_run_matches_the_former_step():
+@pytest.mark.parametrize("compiled", _paths())
+def test_fe_reduced_run_matches_the_former_step(compiled):
     from agb_plant_sim.fe_reduced_plant import FEReducedPlant
     p = load("plant", ["model=fe_reduced"])
-    pl = FEReducedPlant(p, p.float("step.dt"))
+    pl = _on_path(FEReducedPlant(p, p.float("step.dt")), compiled)
     rng = np.random.default_rng(3)
     r = pl.r
     x = np.zeros(r + 4)
