@@ -96,6 +96,34 @@ print(time.perf_counter() - t1)
 """
 
 
+LQR_PROBE = r"""
+import sys, time
+t0 = time.perf_counter()
+from agb_controller.pid import build_controller
+build_controller("lqr")
+print(time.perf_counter() - t0, "control" in sys.modules)
+"""
+
+
+def lqr_start_cost() -> dict:
+    """A fresh process's LQR controller build (imports, design model, gains) with the gains'
+    disk cache empty (dlqr + place_poles, importing python-control and scipy.signal) and warm;
+    the bearing tables come from the usual cache in both."""
+    import shutil
+    import tempfile
+    from agb_plant_sim.bearing.table import cache_dir
+    out = {}
+    with tempfile.TemporaryDirectory() as d:
+        for f in cache_dir().glob("bearing_table_*"):
+            shutil.copy(f, d)
+        env = dict(os.environ, AGB_CACHE_DIR=d)
+        for label in ("solved (cache empty)", "from the cache"):
+            r = subprocess.run([sys.executable, "-c", LQR_PROBE], env=env, capture_output=True, text=True)
+            sec, imported = r.stdout.split()[-2:] if r.returncode == 0 else ("nan", "?")
+            out[label] = (float(sec), imported == "True")
+    return out
+
+
 def numba_fixed_cost() -> dict:
     """Per-process cost of the compiled path (import numba + the first kernel, numpy and
     scipy already imported as in every node), with an empty cache (cold) and again (warm)."""
@@ -166,6 +194,9 @@ def main() -> None:
     rep.add("plant set-up, AFTER, first in the process", t_setup_after, n=1)
     rep.add("plant set-up, AFTER, again (next run-up: memoised)", t_setup_again, n=1,
             floor=t_setup_before, floor_label="BEFORE of this run", ratio_label="x faster than BEFORE")
+    for label, (sec, imported) in lqr_start_cost().items():
+        rep.add(f"LQR controller build in a fresh process, gains {label}"
+                f"{'' if imported else ' (python-control not imported)'}", sec, n=1)
     if have_numba:
         cost = numba_fixed_cost()
         for label, sec in cost.items():

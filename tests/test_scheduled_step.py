@@ -105,7 +105,8 @@ def test_fe_linear_run_matches_the_former_step(fe_linear, compiled):
     assert worst <= RTOL
     # outputs read the state as before
     assert np.array_equal(pl.disc(), pl.z[pl.i_disc])
-    assert np.array_equal(pl.journal(), _blend(pl.eq, pl._i, pl._w) + pl.z[pl.i_journal] - pl.z[pl.i_housing])
+    assert np.array_equal(pl.journal(), _blend(pl.eq, pl._i, pl._w) + (pl.z[pl.i_journal] - pl.z[pl.i_housing]))
+    assert pl.journal_xy() == tuple(pl.journal().tolist())
 
 
 @pytest.mark.parametrize("compiled", _paths())
@@ -129,6 +130,8 @@ def test_fe_reduced_run_matches_the_former_step(compiled):
                     np.abs(pl.y - out[r:]).max() / np.abs(out[r:]).max())
         x[:r] = pl.zr                                  # one step at a time
     assert worst <= RTOL
+    assert np.array_equal(pl.journal(), _blend(pl.eq, pl._i, pl._w) + pl.y[2:4])
+    assert pl.journal_xy() == tuple(pl.journal().tolist())
 
 
 def test_plant_set_up_is_memoised_and_shared_read_only(fe_linear):

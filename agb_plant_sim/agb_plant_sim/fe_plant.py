@@ -94,6 +94,7 @@ class FELinearPlant:
         self.D = self.table.D[0, 0, 0]
         self.B_inj = self.table.B_injector[0, 0, 0]    # (ns, 2, 4) N/V per injector
         self.eq = np.stack([self.table.eX[0, 0, 0], self.table.eY[0, 0, 0]], axis=1)
+        self._eq_list = self.eq.tolist()
 
         m = self.model
         n = m.ndof
@@ -201,7 +202,26 @@ class FELinearPlant:
 
     def journal(self) -> np.ndarray:
         """Journal displacement from the bearing centre [m]: equilibrium + deviation."""
-        return self._blend(self.eq) + self._gap(self.i_journal, self.i_housing)
+        return np.array(self.journal_xy())
+
+    def journal_xy(self) -> tuple[float, float]:
+        """``journal()`` as two floats (the same operations: blended equilibrium + gap)."""
+        ex, ey = self._eq_xy()
+        x, a = self.core.x, self.i_journal[0]          # the index pairs are adjacent DOFs (x, y)
+        if self.i_housing:
+            gx, gy = (x[a:a + 2] - x[self.i_housing[0]:self.i_housing[0] + 2]).tolist()
+        else:
+            gx, gy = x[a:a + 2].tolist()
+        return ex + gx, ey + gy
+
+    def _eq_xy(self) -> tuple[float, float]:
+        """The equilibrium blended at the current speed, as ``_blend(self.eq)`` on floats."""
+        eq = self._eq_list
+        i, w = self._i, self._w
+        if w == 0.0:
+            return eq[i][0], eq[i][1]
+        v = 1 - w
+        return v * eq[i][0] + w * eq[i + 1][0], v * eq[i][1] + w * eq[i + 1][1]
 
     def _gap(self, ij, ih) -> np.ndarray:
         x, a = self.core.x, ij[0]                     # the index pairs are adjacent DOFs (x, y)

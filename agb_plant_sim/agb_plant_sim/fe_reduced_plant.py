@@ -88,7 +88,13 @@ class FEReducedPlant(FELinearPlant):
 
     def journal(self) -> np.ndarray:
         """Journal displacement from the bearing centre [m]: equilibrium + gap deviation."""
-        return self._blend(self.eq) + self.y[2:4]
+        return np.array(self.journal_xy())
+
+    def journal_xy(self) -> tuple[float, float]:
+        """``journal()`` as two floats."""
+        ex, ey = self._eq_xy()
+        gx, gy = self.y[2:4].tolist()
+        return ex + gx, ey + gy
 
     def film_force(self) -> np.ndarray:
         """Dynamic film force on the journal [N] (deviation from the weight share)."""

@@ -228,7 +228,8 @@ class PlantSimulation:
         if self.noise:
             y = y + self.rng.normal(0.0, self.noise, 2)
         self.y = y
-        j = self.plant.journal()
+        jxy = getattr(self.plant, "journal_xy", None)      # floats where the model has them
+        j = jxy() if jxy is not None else self.plant.journal()
         if math.hypot(y[0], y[1]) > self.limit:
             self.touchdown = True
         elif j is not None:
