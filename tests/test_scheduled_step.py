@@ -176,6 +176,22 @@ def test_compiled_kernel_matches_numpy_path_fe_linear(fe_linear):
     assert _compiled_vs_numpy(fe_linear.core.S, fe_linear.B_inj, fe_linear.bias, 1000, 6) <= RTOL
 
 
+def test_compiled_step_takes_read_only_views_without_a_new_specialisation(fe_linear):
+    """Voltages decoded with np.frombuffer (read-only) give the same step and no second
+    compiled signature (a compile in the middle of a run would stall it)."""
+    pytest.importorskip("numba")
+    a = ScheduledStep(fe_linear.core.S, fe_linear.B_inj, fe_linear.bias, compiled=True)
+    b = ScheduledStep(fe_linear.core.S, fe_linear.B_inj, fe_linear.bias, compiled=True)
+    n_sig = len(a._kernel.signatures)
+    u = np.array([5.5, 4.5, 5.2, 4.8])
+    ro = np.frombuffer(u.tobytes())
+    assert not ro.flags.writeable
+    for _ in range(3):
+        a.step(u, (0.1, -0.2), 4, 0.25)
+        b.step(ro, np.frombuffer(np.array([0.1, -0.2]).tobytes()), 4, 0.25)
+    assert np.array_equal(a.x, b.x) and len(a._kernel.signatures) == n_sig
+
+
 def test_numpy_path_is_the_fallback(monkeypatch):
     """Without numba (simulated) or with AGB_NUMBA=0 the step runs on numpy; asking for
     the compiled kernel without numba is a clear error."""

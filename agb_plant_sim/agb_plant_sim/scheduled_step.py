@@ -95,9 +95,10 @@ class ScheduledStep:
         if kernel is not None:
             self._kernel = kernel
             self.step = self._step_compiled                # type: ignore[method-assign]
+            self._u4, self._fd2 = np.full(4, self.bias), np.zeros(2)
             # compile (or load from the cache) now, not in the first sample of a run:
             # with u = bias and f_disc = 0 the zero state stays exactly zero
-            kernel(self.S, self.B, 0, 0.0, np.full(4, self.bias), self.bias, np.zeros(2), self.x, self._buf)
+            kernel(self.S, self.B, 0, 0.0, self._u4, self.bias, self._fd2, self.x, self._buf)
 
     def actuator_force(self, u_eff: ArrayLike, i: int, w: float) -> NDArray[np.float64]:
         """Film force on the journal [N] from the effective voltages ``u_eff`` [V]
@@ -132,7 +133,11 @@ class ScheduledStep:
         return self.y
 
     def _step_compiled(self, u_eff: ArrayLike, f_disc: ArrayLike, i: int, w: float) -> NDArray[np.float64]:
-        u = u_eff if type(u_eff) is np.ndarray else np.asarray(u_eff, float)
-        fd = f_disc if type(f_disc) is np.ndarray else np.asarray(f_disc, float)
-        self._kernel(self.S, self.B, i, w, u, self.bias, fd, self.x, self._buf)
+        # copied into own buffers: the kernel always sees the one array type it was compiled
+        # for (a read-only or unaligned np.frombuffer view would otherwise compile another
+        # specialisation in the middle of a run)
+        u, fd = self._u4, self._fd2
+        u[:] = u_eff
+        fd[:] = f_disc
+        self._kernel(self.S, self.B, int(i), float(w), u, self.bias, fd, self.x, self._buf)
         return self.y
