@@ -71,12 +71,25 @@ def fe_linear():
     return FELinearPlant(p, p.float("step.dt"))
 
 
-def test_fe_linear_run_matches_the_former_step(fe_linear):
+def _paths():
+    """The numpy path, and the compiled kernel when numba is installed."""
+    from agb_common import jit
+    return [False] + ([True] if jit.available() else [])
+
+
+def _on_path(pl, compiled):
+    pl.core = ScheduledStep(pl.core.S, pl.B_inj, pl.bias, compiled=compiled)
+    assert pl.core.compiled is compiled
+    return pl
+
+
+@pytest.mark.parametrize("compiled", _paths())
+def test_fe_linear_run_matches_the_former_step(fe_linear, compiled):
     """The 144(+4)-state plant over a 2,000-step ramp through the whole grid with random
     voltages and disc forces: each step equal to the former formula's step from the same
     state to round-off (over the run the two drift apart by the accumulated round-off,
     6e-12 of the state after 2,000 steps)."""
-    pl = fe_linear
+    pl = _on_path(fe_linear, compiled)
     rng = np.random.default_rng(2)
     pl.z = 0.0
     z = np.zeros(pl.n)
@@ -92,13 +105,15 @@ def test_fe_linear_run_matches_the_former_step(fe_linear):
     assert worst <= RTOL
     # outputs read the state as before
     assert np.array_equal(pl.disc(), pl.z[pl.i_disc])
-    assert np.array_equal(pl.journal(), _blend(pl.eq, pl._i, pl._w) + pl.z[pl.i_journal] - pl.z[pl.i_housing])
+    assert np.array_equal(pl.journal(), _blend(pl.eq, pl._i, pl._w) + (pl.z[pl.i_journal] - pl.z[pl.i_housing]))
+    assert pl.journal_xy() == tuple(pl.journal().tolist())
 
 
-def test_fe_reduced_run_matches_the_former_step():
+@pytest.mark.parametrize("compiled", _paths())
+def test_fe_reduced_run_matches_the_former_step(compiled):
     from agb_plant_sim.fe_reduced_plant import FEReducedPlant
     p = load("plant", ["model=fe_reduced"])
-    pl = FEReducedPlant(p, p.float("step.dt"))
+    pl = _on_path(FEReducedPlant(p, p.float("step.dt")), compiled)
     rng = np.random.default_rng(3)
     r = pl.r
     x = np.zeros(r + 4)
@@ -115,6 +130,8 @@ def test_fe_reduced_run_matches_the_former_step():
                     np.abs(pl.y - out[r:]).max() / np.abs(out[r:]).max())
         x[:r] = pl.zr                                  # one step at a time
     assert worst <= RTOL
+    assert np.array_equal(pl.journal(), _blend(pl.eq, pl._i, pl._w) + pl.y[2:4])
+    assert pl.journal_xy() == tuple(pl.journal().tolist())
 
 
 def test_plant_set_up_is_memoised_and_shared_read_only(fe_linear):
@@ -157,6 +174,22 @@ def test_compiled_kernel_matches_numpy_path_fe_linear(fe_linear):
     """The FE plant's operators (148 x 152 per grid speed), 1,000 steps across the grid."""
     pytest.importorskip("numba")
     assert _compiled_vs_numpy(fe_linear.core.S, fe_linear.B_inj, fe_linear.bias, 1000, 6) <= RTOL
+
+
+def test_compiled_step_takes_read_only_views_without_a_new_specialisation(fe_linear):
+    """Voltages decoded with np.frombuffer (read-only) give the same step and no second
+    compiled signature (a compile in the middle of a run would stall it)."""
+    pytest.importorskip("numba")
+    a = ScheduledStep(fe_linear.core.S, fe_linear.B_inj, fe_linear.bias, compiled=True)
+    b = ScheduledStep(fe_linear.core.S, fe_linear.B_inj, fe_linear.bias, compiled=True)
+    n_sig = len(a._kernel.signatures)
+    u = np.array([5.5, 4.5, 5.2, 4.8])
+    ro = np.frombuffer(u.tobytes())
+    assert not ro.flags.writeable
+    for _ in range(3):
+        a.step(u, (0.1, -0.2), 4, 0.25)
+        b.step(ro, np.frombuffer(np.array([0.1, -0.2]).tobytes()), 4, 0.25)
+    assert np.array_equal(a.x, b.x) and len(a._kernel.signatures) == n_sig
 
 
 def test_numpy_path_is_the_fallback(monkeypatch):
