@@ -47,7 +47,7 @@ TS = 2e-4          # [s] the rig's sample time (plant.yaml step.dt)
 
 def core_step_s(model, n=5000):
     """(wall, CPU) time per PlantSimulation.step."""
-    from agb_plant_sim.params import load
+    from agb_common.params import load
     from agb_plant_sim.plant import PlantSimulation
     sim = PlantSimulation(load("plant", [f"model={model}"]))
     sim.set_speed(700.0)
@@ -104,7 +104,8 @@ def pingpong_s(hops: int, executor: str, trips: int = 3000, warm: int = 200, raw
 
     from agb_common.loop_codec import codec
     from agb_msgs.msg import DiscDisplacement, ValveCommand, ValveState
-    from agb_plant_sim.ros_common import STREAM_PUB, STREAM_SUB, make_executor
+    from agb_common.qos import STREAM_PUB, STREAM_SUB
+    from agb_common.ros_common import make_executor
 
     types = [DiscDisplacement, ValveCommand, ValveState][:hops] if hops >= 2 else None
     os.environ["AGB_EXECUTOR"] = executor
@@ -196,7 +197,7 @@ def rt(step_s: float) -> str:
 
 def main():
     rep = Report("ros_loop")
-    from agb_plant_sim.params import load
+    from agb_common.params import load
     full = os.environ.get("AGB_BENCH_FULL", "") not in ("", "0")
     valves = load("plant").str("loop.valves")
     hops = 3 if valves == "node" else 2
