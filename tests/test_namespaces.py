@@ -17,6 +17,7 @@ pytestmark = pytest.mark.ros
 
 def test_two_runups_in_one_domain_with_different_namespaces_do_not_cross_talk(tmp_path):
     from agb_tools.bag import read_bag
+    from agb_tools.runup import HEALTH
     env = dict(os.environ, ROS_DOMAIN_ID=os.environ.get("ROS_DOMAIN_ID", str(100 + os.getpid() % 100)))
     procs = {}
     for ns in ("rig_a", "rig_b"):
@@ -34,7 +35,11 @@ def test_two_runups_in_one_domain_with_different_namespaces_do_not_cross_talk(tm
         assert res["namespace"] == f"/{ns}"
         assert run["foreign_messages"] == 0 and run["missed_commands"] == 0
         bag = read_bag(tmp_path / ns / "bags" / "runup_off")
-        assert bag and all(t.startswith(f"/{ns}/") for t in bag)            # its own topics only
+        # its own topics only, besides ROS's domain-wide /parameter_events and /diagnostics, whose
+        # messages name their node (the other rig's may be in them too: ros2 bag record does the same)
+        assert bag and all(t.startswith(f"/{ns}/") for t in bag if t not in HEALTH)
+        assert {f"/{ns}/{n}" for n in ("plant", "controller", "runup", "recorder")} <= \
+            {s.name.split(":")[0] for _, m in bag["/diagnostics"] for s in m.status}
         disp = bag[f"/{ns}/displacement"]
         steps = np.array([m.step for _, m in disp])
         assert np.array_equal(steps, np.arange(len(steps))) and len(steps) == run["steps"]

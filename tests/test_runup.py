@@ -45,6 +45,42 @@ def test_bag_is_complete_and_consistent(runups):
     assert (t[-1] - t[0]) * 1e-9 == pytest.approx(r.sim_time, abs=1e-3)   # stamped with simulated time
 
 
+def test_runup_bag_records_parameter_events_and_diagnostics(runups):
+    """By default a run-up bag also holds ROS's /parameter_events (the recorder is made
+    first, so every other node's declarations are in it, with the values in force) and
+    /diagnostics (each node's reports; the plant's last one after it is done)."""
+    from agb_common.params import load
+    r, ns = runups["pid"], "/ru_pid"
+    bag = read_bag(r.bag, ["/parameter_events", "/diagnostics"])
+    declared: dict = {}
+    for _, ev in bag["/parameter_events"]:
+        for p in ev.new_parameters:
+            declared.setdefault(ev.node, {})[p.name] = p.value
+    assert {f"{ns}/{n}" for n in ("plant", "valve", "controller", "runup")} <= set(declared)
+    ctrl = declared[f"{ns}/controller"]
+    assert list(ctrl["pid.kp"].double_array_value) == load("agb_controller:controller").floats("pid.kp", 2)
+    assert ctrl["mode"].string_value == "pid"
+    assert declared[f"{ns}/runup"]["start_rpm"].double_value == 6000.0
+    reports: dict = {}
+    for _, m in bag["/diagnostics"]:
+        for s in m.status:
+            reports.setdefault(s.name.split(":")[0], []).append(s)
+    assert {f"{ns}/{n}" for n in ("plant", "valve", "controller", "runup", "recorder")} <= set(reports)
+    last = {kv.key: kv.value for kv in reports[f"{ns}/plant"][-1].values}
+    assert last["state"] == "done" and int(last["step"]) == r.steps      # the final report
+    assert int(last["rejected_inputs"]) == r.rejected_commands and int(last["missed_inputs"]) == r.missed_commands
+    # the readers cope: bag info tracks steps of the loop topics only and sums up the health topics,
+    # analyze finds the run's namespace beside ROS's root-level topics
+    from agb_tools.analysis import analyze_runup
+    from agb_tools.bag import bag_info
+    info = bag_info(r.bag)
+    assert info["status"] == "complete; no step gaps" and "/diagnostics" not in info["loop_checks"]
+    h = info["health"]
+    assert h["parameters"][f"{ns}/controller"]["declared"] == len(ctrl) and not h["parameters"][f"{ns}/controller"]["changed"]
+    assert h["diagnostics"][f"{ns}/plant: plant"]["reports"] == len(reports[f"{ns}/plant"])
+    assert analyze_runup(r.bag).namespace == ns
+
+
 def test_pid_reduces_the_synchronous_response_at_the_critical_speed(runups):
     """Crossing the first critical speeds of the FE rotor on the MRE bearing
     (6,000-11,000 rpm): the PID lowers the 1X peak at the disc (a physical

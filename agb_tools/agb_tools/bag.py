@@ -22,6 +22,10 @@ follows it per topic -- stride, gaps, lost samples, repeats -- in the writer (th
 counts go into ``metadata.yaml``'s ``custom_data``) and in :func:`bag_info`.
 ``ImpactForce`` is published only while a hammer pulse acts, so its gaps are
 not losses.
+
+ROS's ``/diagnostics`` and ``/parameter_events`` (run-up bags record both):
+:func:`health_summary` gives per reporting node the worst and the last
+diagnostic level, and per node its declared parameters and every change.
 """
 from __future__ import annotations
 
@@ -39,7 +43,7 @@ from agb_tools.mcap_file import CHUNK_BYTES, FLUSH_INTERVAL, ChunkedMcapWriter, 
 from agb_tools.mcap_file import recover as recover_mcap
 
 __all__ = ["typestore", "new_message", "BagWriter", "BagReader", "BagError", "read_bag", "fields", "recover",
-           "bag_info", "StepTrack", "step_of", "EVENT_TYPES", "CHUNK_BYTES", "FLUSH_INTERVAL"]
+           "bag_info", "StepTrack", "step_of", "EVENT_TYPES", "CHUNK_BYTES", "FLUSH_INTERVAL", "health_summary"]
 
 #: message types published on events, not every k-th step: gaps are not losses
 #: (the statuses come every n-th step and on every change of state)
@@ -478,6 +482,55 @@ def _loop_checks(path: Path) -> dict:
     return {t: tr.report() for t, tr in tracks.items()}
 
 
+DIAGNOSTICS_TYPE = "diagnostic_msgs/msg/DiagnosticArray"
+PARAMETER_EVENT_TYPE = "rcl_interfaces/msg/ParameterEvent"
+_LEVELS = {0: "OK", 1: "WARN", 2: "ERROR", 3: "STALE"}
+
+
+def _level(v) -> int:
+    return v[0] if isinstance(v, (bytes, bytearray)) else int(v)
+
+
+def parameter_value(v):
+    """A decoded rcl_interfaces/ParameterValue as a plain Python value (None if not set)."""
+    field = {1: "bool_value", 2: "integer_value", 3: "double_value", 4: "string_value",
+             5: "byte_array_value", 6: "bool_array_value", 7: "integer_array_value",
+             8: "double_array_value", 9: "string_array_value"}.get(int(v.type))
+    if field is None:
+        return None
+    x = getattr(v, field)
+    return [y.item() if hasattr(y, "item") else y for y in x] if int(v.type) >= 5 else x
+
+
+def health_summary(reader: BagReader) -> dict:
+    """From a bag's ``/diagnostics`` and ``/parameter_events`` (any topics of those types):
+    ``{"diagnostics": {status name: {reports, worst, worst_message, last, last_message}},
+    "parameters": {node: {declared, changed: [{t, name, value}], deleted}}}`` (levels as names;
+    times in s of the bag's clock). Empty dicts when the bag has neither."""
+    want = [t for t, ty in reader.topics.items() if ty in (DIAGNOSTICS_TYPE, PARAMETER_EVENT_TYPE)]
+    diag: dict[str, dict] = {}
+    params: dict[str, dict] = {}
+    for topic, t_ns, msg in reader.decoded(want):
+        if reader.topics[topic] == DIAGNOSTICS_TYPE:
+            for s in msg.status:
+                lvl = _level(s.level)
+                d = diag.setdefault(s.name, {"reports": 0, "worst": "OK", "worst_message": "", "_worst": -1,
+                                             "last": "OK", "last_message": ""})
+                d["reports"] += 1
+                if lvl > d["_worst"]:
+                    d["_worst"], d["worst"], d["worst_message"] = lvl, _LEVELS.get(lvl, str(lvl)), s.message
+                d["last"], d["last_message"] = _LEVELS.get(lvl, str(lvl)), s.message
+        else:
+            p = params.setdefault(msg.node, {"declared": 0, "changed": [], "deleted": 0})
+            p["declared"] += len(msg.new_parameters)
+            p["deleted"] += len(msg.deleted_parameters)
+            p["changed"] += [{"t": t_ns * 1e-9, "name": c.name, "value": parameter_value(c.value)}
+                             for c in msg.changed_parameters]
+    for d in diag.values():
+        del d["_worst"]
+    return {"diagnostics": dict(sorted(diag.items())), "parameters": dict(sorted(params.items()))}
+
+
 def bag_info(path: str | Path, checks: bool = True) -> dict:
     """What ``agb bag info`` prints: topics, types, counts, time range, loop
     checks (step gaps) and whether the bag is complete. An incomplete bag
@@ -519,6 +572,7 @@ def bag_info(path: str | Path, checks: bool = True) -> dict:
                                 for t, ty in sorted(r.topics.items())]})
         recorded = r.custom.get("agb.loop_checks")
         recovered = r.custom.get("agb.recovered")
+        info["health"] = health_summary(r)
     info["recovered"] = json.loads(recovered) if recovered else None
     info["recorder_loop_checks"] = json.loads(recorded) if recorded else None
     if checks:

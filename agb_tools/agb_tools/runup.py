@@ -9,7 +9,12 @@ simulated duration (or a stop condition), and closes the bag. The nodes
 meet through the start-up handshake (loop_link.py): the plant steps only
 when the valve node, the controller, the run-up node and the recorder are
 all ready, so the bag holds every step from 0. The bag holds the topics of
-``RECORDED`` stamped with simulated time.
+``RECORDED`` stamped with simulated time, with ROS's ``/parameter_events``
+and ``/diagnostics`` (``HEALTH``; ``record_health``, default on): the
+recorder is created first, so the bag has every node's declared parameters
+(a ``new_parameters`` event per declaration) and any change at run time,
+and each node's health report once a period, on a change of level and a
+final one when the plant is done.
 
 Delays of the loop, per sample Ts = 0.2 ms: the measurement of step k is
 taken at the end of step k-1; the controller's command for it is applied
@@ -49,7 +54,12 @@ RECORDED = {
     "controller_status": "agb_msgs/msg/ControllerStatus",
     "plant_status": "agb_msgs/msg/PlantStatus",
     "bearing_state": "agb_msgs/msg/BearingState",
+    "/parameter_events": "rcl_interfaces/msg/ParameterEvent",
+    "/diagnostics": "diagnostic_msgs/msg/DiagnosticArray",
 }
+#: ROS's own topics in RECORDED (absolute: shared by every node of the domain; their
+#: messages name the node, ParameterEvent.node and DiagnosticStatus.name)
+HEALTH = ("/parameter_events", "/diagnostics")
 
 #: wall time the nodes may take to find each other before the run is given up
 START_TIMEOUT = 60.0
@@ -74,6 +84,7 @@ class RunupConfig:
     live_port: int | None = None      # serve the run live to Foxglove on this port (live_view.py); 0: any free port
     live_wait: float = 0.0            # [s] with live_port: wait up to this long for a client to subscribe
     on_contact: str = "continue"      # sleeve contact (fe_nonlinear): continue | abort (run-up node: speed to 0)
+    record_health: bool = True        # record /parameter_events and /diagnostics (HEALTH) too
 
 
 @dataclass
@@ -166,6 +177,16 @@ def run_runup(cfg: RunupConfig, progress=None) -> RunupResult:
             keydir = tempfile.mkdtemp(prefix="agb-loop-key-")      # mode 0700
             write_key(Path(keydir) / "loop.key")
             auth = [P("loop_key_file", value=str(Path(keydir) / "loop.key"))]
+        # the recorder first: its /parameter_events subscription then hears every other node
+        # declare its parameters (one event each), so the bag holds the run's parameters
+        topics = {t: ty for t, ty in RECORDED.items() if (valves == "node" or t != "valve_state")
+                  and (cfg.record_health or t not in HEALTH)}
+        plant = None
+        recorder = RecorderNode(
+            bag=str(cfg.bag), topics=list(topics), context=ctx, namespace=ns, types=topics,
+            stamp_fn=lambda: int(round(plant.sim.k * plant.dt * 1e9)) if plant is not None else 0,
+            parameter_overrides=auth + [P("overwrite", value=cfg.overwrite)])
+        nodes.append(recorder)
         plant = PlantNode(context=ctx, namespace=ns, parameter_overrides=auth + [
             P("overrides", value=cfg.plant_overrides or [""]),
             P("duration", value=duration),
@@ -189,12 +210,6 @@ def run_runup(cfg: RunupConfig, progress=None) -> RunupResult:
             P("limit", value=limit),
             P("on_contact", value=cfg.on_contact)])
         nodes.append(runup)
-        topics = {t: ty for t, ty in RECORDED.items() if valves == "node" or t != "valve_state"}
-        recorder = RecorderNode(
-            bag=str(cfg.bag), topics=list(topics), context=ctx, namespace=ns, types=topics,
-            stamp_fn=lambda: int(round(plant.sim.k * plant.dt * 1e9)),
-            parameter_overrides=auth + [P("overwrite", value=cfg.overwrite)])
-        nodes.append(recorder)
         keydir = _remove_key(keydir)        # every node holds the key: none left on disk
         if cfg.live_port is not None:
             from agb_tools.live_view import LAYOUT, LiveServer, LiveView
@@ -224,6 +239,8 @@ def run_runup(cfg: RunupConfig, progress=None) -> RunupResult:
                              f"max |r| = {runup.max_radius * 1e6:6.1f} um")
                     next_report += 0.05
             wall = time.monotonic() - t0
+            if "/diagnostics" in topics:
+                _final_health(ex, nodes, recorder, stop)
             _drain(ex, recorder, stop)
         if stop.signum:
             raise KeyboardInterrupt     # after the finally below has closed the bag
@@ -241,7 +258,8 @@ def run_runup(cfg: RunupConfig, progress=None) -> RunupResult:
                            aborted=runup.aborted)
     finally:
         _remove_key(keydir)
-        for n in reversed(nodes):       # recorder first: the bag is closed on every path
+        # recorder first (the bag is closed on every path), then the others, last made first
+        for n in sorted(reversed(nodes), key=lambda n: not isinstance(n, RecorderNode)):
             n.destroy_node()
         if server is not None:
             server.stop()
@@ -255,17 +273,36 @@ def _remove_key(keydir):
     return None
 
 
+def _final_health(ex, nodes, recorder, stop, limit: float = 10.0) -> None:
+    """Each node publishes its health once more (the bag ends with every node's
+    final counters); spin until the recorder has them all (or ``limit`` s)."""
+    counts = recorder.writer.counts
+    want = counts.get("/diagnostics", 0)
+    for n in nodes:
+        diag = getattr(n, "diagnostics", None)
+        if diag is not None:
+            diag.publish()
+            want += 1
+    t_end = time.monotonic() + limit
+    while counts.get("/diagnostics", 0) < want and time.monotonic() < t_end and not stop.signum:
+        ex.spin_once(timeout_sec=0.02)
+
+
 def _drain(ex, recorder, stop, quiet: float = 0.2, limit: float = 10.0) -> None:
     """Spin until the recorder has written nothing for ``quiet`` seconds: the
-    last answers and statuses of the run are in flight when the plant stops."""
+    last answers and statuses of the run are in flight when the plant stops.
+    ROS's HEALTH topics do not count (the nodes' 1 Hz reports never go quiet)."""
     counts = getattr(getattr(recorder, "writer", None), "counts", None)
     if counts is None:
         return
+
+    def loop_count() -> int:
+        return sum(v for k, v in counts.items() if k not in HEALTH)
     t_end = time.monotonic() + limit
-    last, t_last = sum(counts.values()), time.monotonic()
+    last, t_last = loop_count(), time.monotonic()
     while time.monotonic() < t_end and not stop.signum and time.monotonic() - t_last < quiet:
         ex.spin_once(timeout_sec=0.02)
-        n = sum(counts.values())
+        n = loop_count()
         if n != last:
             last, t_last = n, time.monotonic()
 

@@ -67,7 +67,8 @@ def cmd_info(args) -> Result:
     lines.append(f"messages:  {info.get('messages', 0)}")
     lc = info.get("loop_checks") or {}
     w = max([len(t["topic"]) for t in info["topics"]] + [5])
-    lines.append(f"{'topic':{w}}  {'type':34} {'count':>8} {'rate Hz':>9}  steps")
+    wt = max([len(t["type"]) for t in info["topics"]] + [34])
+    lines.append(f"{'topic':{w}}  {'type':{wt}} {'count':>8} {'rate Hz':>9}  steps")
     for t in info["topics"]:
         c = lc.get(t["topic"])
         rate = t.get("rate_hz")
@@ -80,8 +81,18 @@ def cmd_info(args) -> Result:
                 steps += f", {c['lost']} lost in {c['gaps']} gaps, {c['repeats']} repeated"
                 if c["gap_intervals"]:
                     steps += " first gaps: " + ", ".join(f"{a}->{b}" for a, b in c["gap_intervals"][:5])
-        lines.append(f"{t['topic']:{w}}  {t['type']:34} {t['count']:8d} "
+        lines.append(f"{t['topic']:{w}}  {t['type']:{wt}} {t['count']:8d} "
                      f"{'' if rate is None else f'{rate:9.1f}':>9}  {steps}")
+    health = info.get("health") or {}
+    for name, d in (health.get("diagnostics") or {}).items():
+        lines.append(f"health:    {name}: {d['reports']} reports, worst {d['worst']}"
+                     + (f" ({d['worst_message']})" if d["worst"] != "OK" else "")
+                     + f", last {d['last']}" + (f" ({d['last_message']})" if d["last"] != "OK" else ""))
+    for node, p in (health.get("parameters") or {}).items():
+        ch = p["changed"]
+        lines.append(f"params:    {node}: {p['declared']} declared, {len(ch)} changed"
+                     + (": " + ", ".join(f"{c['name']} = {c['value']} at {c['t']:.3f} s" for c in ch[:5])
+                        + (f" (+{len(ch) - 5} more)" if len(ch) > 5 else "") if ch else ""))
     rec = info.get("recorder_loop_checks")
     if rec:
         lost = sum(c.get("lost", 0) for c in rec.values())

@@ -37,6 +37,8 @@ def register(sub, common):
     p.add_argument("--on-contact", dest="on_contact", choices=("continue", "abort"), default="continue",
                    help="sleeve contact (model fe_nonlinear): continue the run-up (default) or abort it "
                         "(the run-up node commands the speed to 0)")
+    p.add_argument("--no-health-topics", dest="record_health", action="store_false",
+                   help="do not record ROS's /parameter_events and /diagnostics in the bags (recorded by default)")
     p.add_argument("--quiet", action="store_true", help="no progress lines")
     p.set_defaults(func=run)
 
@@ -86,7 +88,8 @@ def run(args) -> Result:
                                     controller_overrides=args.controller_overrides, namespace=ns,
                                     network=args.network, authenticate=args.authenticate,
                                     live_port=args.live_port if args.live else None,
-                                    live_wait=args.live_wait, on_contact=args.on_contact),
+                                    live_wait=args.live_wait, on_contact=args.on_contact,
+                                    record_health=args.record_health),
                         progress=None if args.quiet or args.json else print_progress)
         # post-run analysis streamed over the bag (bounded memory; `agb analyze --bag` is the same)
         an = analyze_runup(bag, namespace=ns, wf_window=0.1)
