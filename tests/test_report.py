@@ -5,7 +5,10 @@ analysis they cite."""
 from __future__ import annotations
 
 import base64
+import fnmatch
 import json
+import re
+from pathlib import Path
 
 import pytest
 
@@ -57,3 +60,75 @@ def test_nothing_to_report_is_a_one_line_error(tmp_path, capsys):
     from agb_tools.cli import main
     assert main(["report", "--out", str(tmp_path)]) == 2
     assert "nothing to report" in capsys.readouterr().err
+
+
+def _readme_figure_table() -> list[tuple[list[str], list[str]]]:
+    """(agb commands, files) of each row of the README's table "Figures of the thesis
+    that the commands regenerate" (optional arguments in [...] taken as written)."""
+    text = (Path(__file__).resolve().parents[1] / "README.md").read_text()
+    block = text.split("Figures of the thesis that the commands regenerate", 1)[1]
+    rows = []
+    for line in block.splitlines()[1:]:
+        if not line.startswith("|"):
+            if rows:
+                break
+            continue
+        cells = [c.strip() for c in line.strip("|").split("|")]
+        if len(cells) != 3 or cells[1] in ("command", "") or set(cells[1]) <= set("-: "):
+            continue
+        cmds = [" ".join(c.replace("[", " ").replace("]", " ").split())
+                for c in re.findall(r"`([^`]*)`", cells[1]) if c.startswith("agb ")]
+        files = [re.sub(r"<[^>]*>", "*", f) for f in re.findall(r"`([^`]*)`", cells[2])]
+        rows.append((cmds, files))
+    return rows
+
+
+def test_report_run_regenerates_what_the_readme_figure_table_lists():
+    """RECIPES (what `agb report --run` runs) and the README's figure table agree:
+    every README command is a recipe (but `agb analyze --bag PATH`, which the report
+    does per run-up bag), every README file one a recipe writes, and every file a
+    recipe writes is named in the README (the figure table, or the command table for
+    margins, schedule and the scoreboard)."""
+    from agb_tools.report import RECIPES
+    rows = _readme_figure_table()
+    assert len(rows) >= 10
+    commands = {r.command: r for r in RECIPES}
+    readme_cmds = set()
+    for cmds, files in rows:
+        for c in cmds:
+            if "PATH" in c:
+                continue
+            readme_cmds.add(c)
+            assert c in commands, f"README command {c!r} is not run by agb report --run"
+            for f in files:
+                assert any(fnmatch.fnmatch(rf, f) or fnmatch.fnmatch(f, rf) for r in RECIPES for rf in r.files), f
+    readme = (Path(__file__).resolve().parents[1] / "README.md").read_text()
+    for r in RECIPES:
+        for f in r.files:
+            assert any(fnmatch.fnmatch(f, pat) for _, files in rows for pat in files) or f"`{f}`" in readme, f
+
+
+def test_report_run_regenerates_figures_with_progress_and_sourced_numbers(tmp_path, capsys):
+    """A fast subset of `agb report --run`: the valve loop (Fig. 2.9) and Cd(e, u) (Fig. 3.3)
+    regenerated, progress on stderr, their figures embedded and their numbers those of the
+    commands themselves, each naming command and key."""
+    from agb_tools.cli import main
+    from agb_tools.report import page_tables
+    assert main(["report", "--run", "--only", "valve,bearing_cd", "--out", str(tmp_path), "--json"]) == 0
+    cap = capsys.readouterr()
+    doc = json.loads(cap.out)
+    assert "[ 1/2] agb valve loop ..." in cap.err and "[ 2/2] agb bearing cd:" in cap.err
+    assert (tmp_path / "valve_hysteresis.png").is_file() and (tmp_path / "bearing_cd.png").is_file()
+    p = page_tables((tmp_path / "report.html").read_text())
+    assert p["external"] == [] and len(p["images"]) == doc["figures"] == 2
+    assert any(h.startswith("piezo hysteresis with and without PD, Fig. 2.9: agb valve loop") for h in p["headings"])
+    for src in p["images"]:
+        assert base64.b64decode(src.split(",", 1)[1])[:8] == b"\x89PNG\r\n\x1a\n"
+    rows = {r[3]: r for t in p["tables"] for r in t[1:]}
+    assert len(rows) == doc["numbers"] and all(len(r) == 4 and r[3] for r in rows.values())
+    assert main(["valve", "loop", "--json", "--out", str(tmp_path / "again")]) == 0
+    direct = json.loads(capsys.readouterr().out)
+    got = rows["agb valve loop --json: width_closed_loop"]
+    assert got[0] == "width_closed_loop" and got[1] == f"{direct['width_closed_loop']:.4g}"
+    assert main(["report", "--run", "--only", "nope", "--out", str(tmp_path)]) == 2
+    assert "--only: unknown nope" in capsys.readouterr().err

@@ -1,7 +1,11 @@
 """One self-contained HTML page of a run (``agb report``): figures embedded as
 data URIs, numbers in tables each with its source, no external resource.
 
-Sections, from what the output folder holds (or is given):
+With ``--run`` the page first regenerates what the README's figure table
+lists (:data:`RECIPES`: each the README's own ``agb`` command, run in this
+process with a progress line; its figures and the numbers of its JSON
+result, each with the command and key as its source), then the sections
+below, from what the output folder holds (or is given):
 
 * per run-up bag (``bags/runup_*`` or ``--bag``): the bag's completeness and
   loop checks (``agb bag info``: ``metadata.yaml``, MCAP summary), the run-up
@@ -24,7 +28,7 @@ from dataclasses import dataclass, field
 from html.parser import HTMLParser
 from pathlib import Path
 
-__all__ = ["Section", "render", "png_uri", "page_tables"]
+__all__ = ["Section", "render", "png_uri", "page_tables", "Recipe", "RECIPES", "result_rows"]
 
 CSS = """
 body{font-family:system-ui,-apple-system,Segoe UI,sans-serif;margin:2em auto;max-width:1100px;color:#222}
@@ -47,6 +51,83 @@ class Section:
 
     def add(self, quantity: str, value, unit: str, source: str) -> None:
         self.rows.append((quantity, value, unit, source))
+
+
+@dataclass(frozen=True)
+class Recipe:
+    """One figure command of the README: ``agb ARGV`` writes ``files`` (names in its
+    output folder, ``*`` a pattern) for ``reference`` (the thesis' figure). ``subdir``:
+    run in that subfolder of --out (a second run-up would overwrite the first's bags)."""
+    name: str
+    argv: tuple[str, ...]
+    files: tuple[str, ...]
+    reference: str
+    subdir: str = ""
+
+    @property
+    def command(self) -> str:
+        return "agb " + " ".join(self.argv)
+
+
+#: the README's table "Figures of the thesis that the commands regenerate" (tests/test_report.py
+#: checks the two agree), plus the README's other figure commands (margins, schedule) and the
+#: validation scoreboard; in the order `agb report --run` runs them
+RECIPES: tuple[Recipe, ...] = (
+    Recipe("campbell", ("rotor", "campbell", "--bearing", "mre", "--pressure", "4"), ("rotor_campbell.png",),
+           "Campbell diagram"),
+    Recipe("rootlocus", ("control", "rootlocus"), ("root_locus.png",), "root locus, J4 Fig. 4"),
+    Recipe("frf_kp", ("control", "frf"), ("frf_kp_sweep.png",),
+           "horizontal FRF for a Kp sweep, J3 Figs. 13-14 / Fig. 4.4"),
+    Recipe("frf_controllers", ("control", "frf", "--controllers", "open,pid,lqr", "--rpm", "0", "--pressure", "4"),
+           ("frf_controllers.png",), "impulse FRF open/closed loop at 0 rpm, J4 Fig. 6"),
+    Recipe("runup", ("runup",), ("runup_envelope.png", "waterfall_*.png"),
+           "unbalance run-up with displacement limit, J4 Fig. 9; waterfalls, Figs. 4.7-4.8"),
+    Recipe("runup_fe_nonlinear", ("runup", "--set", "model=fe_nonlinear"), ("runup_touchdown.png",),
+           "journal orbit in the sleeve and contact force of a run-up (fe_nonlinear)", subdir="fe_nonlinear"),
+    Recipe("valve", ("valve", "loop"), ("valve_hysteresis.png",), "piezo hysteresis with and without PD, Fig. 2.9"),
+    Recipe("identify", ("identify",), ("identify_impacts.png",),
+           "identified vs simulated impact responses, J2 Figs. 7-8"),
+    Recipe("bearing_static", ("bearing", "static"), ("bearing_pressure.png",), "pressure field"),
+    Recipe("bearing_cd", ("bearing", "cd"), ("bearing_cd.png",), "Cd(e, u), Fig. 3.3"),
+    Recipe("bearing_equilibrium", ("bearing", "equilibrium"), ("bearing_equilibrium.png",), "equilibrium, Fig. 4.1"),
+    Recipe("margins", ("control", "margins"), ("control_margins.png",),
+           "closed-loop damping and disk margins per controller across speed (not in the thesis)"),
+    Recipe("schedule", ("control", "schedule"), ("lqr_schedule.png",), "the scheduled LQR's gains against speed"),
+    Recipe("validate", ("validate",), ("validate.md",), "validation scoreboard of the thesis' results"),
+)
+
+#: units of JSON keys by their ending (agb's results name SI units in the key)
+_UNIT_SUFFIX = (("_m_per_N", "m/N"), ("_m_per_V", "m/V"), ("_um", "µm"), ("_rpm", "rpm"), ("_hz", "Hz"),
+                ("_Hz", "Hz"), ("_kg", "kg"), ("_deg", "deg"), ("_bar", "bar"), ("_N", "N"), ("_n", "N"),
+                ("_V", "V"), ("_v", "V"), ("_pa", "Pa"), ("_Pa", "Pa"), ("_s", "s"), ("_m", "m"))
+
+
+def _unit_of(key: str) -> str:
+    for suffix, unit in _UNIT_SUFFIX:
+        if key.endswith(suffix):
+            return unit
+    return ""
+
+
+def result_rows(data: dict, source: str, limit: int = 60) -> list[tuple[str, object, str, str]]:
+    """(quantity, value, unit, source) of the scalars of a command's JSON result (nested
+    dicts as ``a.b``; lists and arrays left to the figures), at most ``limit``, in order;
+    the source names the command and the key."""
+    rows: list[tuple[str, object, str, str]] = []
+
+    def walk(d: dict, prefix: str, depth: int) -> None:
+        for k, v in d.items():
+            if len(rows) >= limit or k == "figures":
+                continue
+            key = f"{prefix}{k}"
+            if isinstance(v, dict) and depth < 2:
+                walk(v, key + ".", depth + 1)
+            elif isinstance(v, bool) or (isinstance(v, (int, float)) and not isinstance(v, bool)):
+                rows.append((key, v, _unit_of(str(k)), f"{source} --json: {key}"))
+            elif isinstance(v, str) and 0 < len(v) <= 80 and "/" not in v:
+                rows.append((key, v, "", f"{source} --json: {key}"))
+    walk(data, "", 0)
+    return rows
 
 
 def png_uri(path: str | Path) -> str:
