@@ -35,9 +35,10 @@ def _nodes(tmp_path):
     from agb_plant_sim.valve_node import ValveNode
     from agb_tools.recorder_node import RecorderNode
     from agb_tools.runup_node import RunupNode
-    return [(PlantNode, {"parameter_overrides": [Parameter("overrides", value=["model=equivalent_2dof"])]}),
-            (ValveNode, {}), (ControllerNode, {}), (IdentifierNode, {}), (RunupNode, {}),
-            (RecorderNode, {"bag": str(tmp_path / "bag")})]
+    ns = {"namespace": "/param_units"}                  # its own: no loop of another test hears these nodes
+    return [(PlantNode, {**ns, "parameter_overrides": [Parameter("overrides", value=["model=equivalent_2dof"])]}),
+            (ValveNode, ns), (ControllerNode, ns), (IdentifierNode, ns), (RunupNode, ns),
+            (RecorderNode, {**ns, "bag": str(tmp_path / "bag")})]
 
 
 def _unit_ok(unit: str) -> bool:

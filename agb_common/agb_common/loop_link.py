@@ -52,6 +52,7 @@ from agb_msgs.msg import LoopPeer, LoopTag
 from agb_common.loop_auth import KeyError_, LoopAuth, ReplayGuard, order_of, read_key
 from agb_common.params import ParamError
 from agb_common.qos import STATE_PUB, STATE_SUB
+from agb_common.ros_common import check_enum, enum_values
 
 #: environment variable naming the loop key file when the node has no ``loop_key_file`` parameter
 KEY_ENV = "AGB_LOOP_KEY_FILE"
@@ -59,6 +60,7 @@ KEY_ENV = "AGB_LOOP_KEY_FILE"
 __all__ = ["CallGuard", "LoopLink", "Peer", "new_id", "ROLES", "KEY_ENV", "load_loop_key"]
 
 ROLES = ("plant", "controller", "valve", "runup", "recorder")
+_ROLES, _STATES = enum_values(LoopPeer, "ROLE"), enum_values(LoopPeer, "STATE")
 
 
 def new_id() -> int:
@@ -115,8 +117,7 @@ class LoopLink:
 
     def __init__(self, node, role: str, upstream_role: str | None, outputs=(),
                  session: int = 0, repair_after: float = 2.0):
-        if role not in ROLES:
-            raise ValueError(f"unknown loop role {role!r}")
+        role = check_enum(LoopPeer, "ROLE", role, "loop role")      # = ROLES (tests/test_msg_enums.py)
         key, source = load_loop_key(node)
         self.auth = LoopAuth(key) if key is not None else None
         self.guard = ReplayGuard()
@@ -152,7 +153,7 @@ class LoopLink:
     def announce(self, state: str | None = None, waiting: str | None = None) -> None:
         """Publish this node's LoopPeer if anything changed."""
         if state is not None:
-            self.state = state
+            self.state = check_enum(LoopPeer, "STATE", state, "loop state")
         if waiting is not None:
             self.waiting = waiting
         key = (self.state, self.session, self.upstream, self.waiting)
@@ -170,6 +171,13 @@ class LoopLink:
         if t.sender == self.sender:
             return
         if self.auth is not None and not self.verify(msg, "loop_peers"):
+            return
+        if msg.role not in _ROLES or msg.state not in _STATES:     # LoopPeer's ROLE_* / STATE_* constants
+            if t.sender not in self._warned:
+                self._warned.add(t.sender)
+                self.node.get_logger().warning(
+                    f"loop_peers from {msg.node!r}: role {msg.role!r} / state {msg.state!r} not among "
+                    f"LoopPeer's ROLE_* ({', '.join(_ROLES)}) / STATE_* ({', '.join(_STATES)}): ignored")
             return
         now = time.monotonic()
         self.peers[t.sender] = Peer(msg.role, msg.node, msg.state, t.sender, t.session, msg.upstream,

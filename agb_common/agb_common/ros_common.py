@@ -7,7 +7,10 @@
   that validates, applies, or refuses with a reason);
 * :func:`run_node`: the ``main()`` of every node: init, spin until shutdown
   or until the node says it is done, clean up on SIGINT/SIGTERM;
-* :func:`stamp`, :func:`message_type`, :func:`load_node_params`.
+* :func:`stamp`, :func:`message_type`, :func:`load_node_params`;
+* :func:`enum_values` / :func:`check_enum`: the values of a message's
+  ``PREFIX_*`` constants (agb_msgs' enums, e.g. ``ControllerStatus.MODE_*``)
+  and the check of a string field against them.
 
 The QoS profiles are in :mod:`agb_common.qos` (re-exported here).
 """
@@ -35,6 +38,7 @@ from agb_common.qos import (COMMAND_PUB, COMMAND_SUB, EVENT_PUB, EVENT_SUB, STAT
                             STREAM_PUB, STREAM_SUB)
 
 __all__ = ["run_node", "make_executor", "stamp", "message_type", "load_node_params", "Spec", "declare_params",
+           "enum_values", "check_enum",
            "STREAM_DEPTH", "STREAM_PUB", "STREAM_SUB", "COMMAND_PUB", "COMMAND_SUB",
            "STATE_PUB", "STATE_SUB", "EVENT_PUB", "EVENT_SUB"]
 
@@ -48,6 +52,27 @@ def message_type(name: str) -> Any:
     """``"agb_msgs/msg/DiscDisplacement"`` -> the class (no rosidl_runtime_py in the wheels)."""
     pkg, kind, cls = name.split("/")
     return getattr(importlib.import_module(f"{pkg}.{kind}"), cls)
+
+
+def enum_values(cls: Any, prefix: str) -> tuple[str, ...]:
+    """Values of the ``PREFIX_*`` constants of a message (or service request) class,
+    in the order of the ``.msg``/``.srv`` file: ``enum_values(ControllerStatus, "MODE")``."""
+    head = prefix + "_"
+    vals = tuple(v for k, v in vars(cls).items() if k.startswith(head) and k[len(head):].isupper()
+                 and isinstance(v, str))
+    if not vals:
+        raise ValueError(f"{cls.__name__} has no {prefix}_* constants")
+    return vals
+
+
+def check_enum(cls: Any, prefix: str, value: Any, what: str) -> str:
+    """``value`` if it is one of ``cls``'s ``PREFIX_*`` constants, else ValueError in one line
+    naming ``what``, the value and the valid ones."""
+    vals = enum_values(cls, prefix)
+    if value not in vals:
+        shown = ", ".join(repr(v) if v == "" else v for v in vals)
+        raise ValueError(f"{what} {value!r} is not one of {cls.__name__}.{prefix}_*: {shown}")
+    return str(value)
 
 
 # ---------------------------------------------------------------------------

@@ -43,6 +43,7 @@ from rclpy.node import Node
 from agb_controller.pid import MODES, build_controller
 from agb_msgs.msg import ControllerStatus, DiscDisplacement, PlantStatus, RotorSpeed, ValveCommand
 from agb_msgs.srv import SetControllerMode
+from agb_common.ros_common import enum_values
 from agb_common.diagnostics import ERROR, WARN, Check, Diagnostics
 from agb_common.loop_link import CallGuard, LoopLink
 from agb_plant_sim.ros_common import (STATE_PUB, STATE_SUB, STREAM_PUB, STREAM_SUB, Spec, declare_params,
@@ -79,7 +80,7 @@ class ControllerNode(Node):
         self.e_last = None                   # last error the controller was given
         v = declare_params(self, [
             Spec("mode", self.params.str("mode", choices=MODES), "controller mode (default: controller.yaml)",
-                 choices=MODES, runtime="_set_mode"),
+                 choices=enum_values(SetControllerMode.Request, "MODE"), runtime="_set_mode"),
             Spec("status_every", 50, "publish controller_status every this many measurements (0: only on "
                  "watchdog changes)", unit="-", lo=0, hi=10**6, runtime="_set_status_every",
                  why="a count of measurements; 1e6 = 200 s at 5 kHz (chosen)")])

@@ -60,6 +60,7 @@ from rclpy.node import Node
 
 from agb_msgs.msg import DiscDisplacement, ImpactForce, ModalEstimate, RotorSpeed
 from agb_msgs.srv import RunIdentification
+from agb_common.ros_common import check_enum
 from agb_identification.config import IdentificationConfig
 from agb_identification.grey_box import IdentificationError
 from agb_identification.pipeline import identify_stream
@@ -327,7 +328,8 @@ class IdentifierNode(Node):
         if fit.freq_hz.size == 0:
             raise IdentificationError("the identified model has no oscillatory mode")
         msg = ModalEstimate(omega=float(res.omega), natural_frequency=[float(v) for v in fit.freq_hz],
-                            damping_ratio=[float(v) for v in fit.zeta], whirl=list(fit.whirl),
+                            damping_ratio=[float(v) for v in fit.zeta],
+                            whirl=[check_enum(ModalEstimate, "WHIRL", w, "whirl") for w in fit.whirl],
                             fit_quality=float(fit.fit_quality),
                             iterations=int(fit.iterations), converged=bool(fit.converged))
         msg.header.stamp = stamp(int(steps[-1]) * self.dt)

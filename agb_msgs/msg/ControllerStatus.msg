@@ -1,7 +1,16 @@
 # Health and mode of the active bearing controller.
+
+# Values of `mode` (agb_controller/pid.py MODES; SetControllerMode.srv has the same)
+string MODE_OFF="off"                      # no control: output 0 (valves at the bias)
+string MODE_P="p"                          # proportional (J3)
+string MODE_PID="pid"                      # J4's PID, gains as printed
+string MODE_LQR="lqr"                      # LQR with observer and integral action (J4)
+string MODE_PID_RETUNED="pid_retuned"      # PID retuned on the calibrated model (NOT the thesis' gains)
+string MODE_LQR_SCHEDULED="lqr_scheduled"  # LQR gain-scheduled over the measured speed (not in the thesis)
+
 std_msgs/Header header
 uint64 step                    # step of the last measurement answered [-]
-string mode                    # "off" | "p" | "pid" | "lqr"
+string mode                    # one of the MODE_* constants
 bool saturated_x               # ux output clamped this step
 bool saturated_y               # uy output clamped this step
 bool watchdog_tripped          # no valid measurement for longer than the watchdog period

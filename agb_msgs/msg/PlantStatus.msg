@@ -2,10 +2,20 @@
 # Published when the state changes and every status_every steps; transient-local
 # (depth 1), so a node that starts late receives the latest one: it carries the
 # run's session id (tag.session) for the start-up handshake.
+
+# Values of `state`
+string STATE_WAITING="waiting"     # for its loop peers (start-up handshake)
+string STATE_RUNNING="running"     # lock-stepped with its loop input
+string STATE_DEGRADED="degraded"   # loop input lost: stepping on the last input held
+string STATE_DONE="done"           # ran its duration (or was stopped)
+# Values of `valve_source`
+string VALVE_SOURCE_NODE="node"          # effective voltages from valve_node
+string VALVE_SOURCE_INTERNAL="internal"  # valve model stepped inside the plant
+
 std_msgs/Header header
 uint64 step                    # current step k (the measurement of step k is out) [-]
-string state                   # waiting | running | degraded | done
-string valve_source            # node (effective voltages from valve_node) | internal (valve model in the plant)
+string state                   # one of the STATE_* constants
+string valve_source            # one of the VALVE_SOURCE_* constants
 float64[4] effective_voltage   # per-injector voltage the film sees over the last step, bottom, top, left, right [V]
 bool holding                   # the last step advanced without its loop input: last input held
 bool at_bias                   # loop input missing for longer than input_hold: valves at the bias voltage

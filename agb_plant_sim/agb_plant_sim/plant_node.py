@@ -66,6 +66,7 @@ from rosgraph_msgs.msg import Clock
 from agb_msgs.msg import (BearingState, DiscDisplacement, ImpactForce, PlantStatus, RotorSpeed, SpeedCommand,
                           ValveCommand, ValveState)
 from agb_msgs.srv import TriggerImpact
+from agb_common.ros_common import check_enum, enum_values
 from agb_common.diagnostics import ERROR, WARN, Check, Diagnostics
 from agb_common.loop_link import ROLES, CallGuard, LoopLink, new_id
 from agb_plant_sim.plant import PlantSimulation, valve_params
@@ -125,7 +126,7 @@ class PlantNode(Node):
         self.input_hold, self.clock_every, self.bearing_every = v["input_hold"], v["clock_every"], v["bearing_every"]
         self.status_every, self.steps_per_tick = v["status_every"], v["steps_per_tick"]
         self.wait_for, self.wait_for_speed = v["wait_for"], v["wait_for_speed"]
-        self.valve_source = params.str("loop.valves", choices=("node", "internal"))
+        self.valve_source = params.str("loop.valves", choices=enum_values(PlantStatus, "VALVE_SOURCE"))
         self.max_force = params.float("limits.impact_force", positive=True)
         self.max_pulse = params.float("limits.impact_duration", positive=True)
 
@@ -484,7 +485,7 @@ class PlantNode(Node):
 
     def _set_state(self, state: str) -> None:
         if state != self.state:
-            self.state = state
+            self.state = check_enum(PlantStatus, "STATE", state, "plant state")
             self._publish_status()
 
     # -- outputs -----------------------------------------------------------------------
