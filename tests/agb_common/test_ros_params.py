@@ -61,19 +61,42 @@ def test_node_with_params_file_and_p_takes_a_gain_change_refuses_a_bad_one_both_
         assert vals[0].string_value == "pid_retuned" and vals[1].double_value == 0.2      # --params-file
         assert list(vals[2].double_array_value) == [130.0, 130.0]                          # --params-file
         assert list(vals[3].double_array_value) == [-90000.0, -90000.0]                    # -p
-        good = client.set_parameters([Parameter("pid_retuned.kd", value=[140.0, 140.0])])
-        assert executor.spin_until(good.done, 20.0) and good.result().results[0].successful
+        # wait on content, not on counts: watch what the recorder's callbacks take (each writes
+        # first, then we look). The recorder subscribes on discovery; /diagnostics comes at 1 Hz.
+        assert executor.spin_until(lambda: rec.writer.counts.get("/diagnostics", 0) >= 1
+                                   and "/parameter_events" in rec._subs, 30.0)
+        from diagnostic_msgs.msg import DiagnosticArray
+        from rcl_interfaces.msg import ParameterEvent
+        from rclpy.serialization import deserialize_message
+        events, warned = [], []
+
+        def spy(topic, cls, seen, keep):
+            sub = rec._subs[topic]
+            written = sub.callback
+
+            def cb(raw):
+                written(raw)
+                seen.extend(x for x in keep(deserialize_message(raw, cls)))
+            sub.callback = cb
+        spy("/parameter_events", ParameterEvent, events,
+            lambda ev: [(p.name, list(p.value.double_array_value)) for p in ev.changed_parameters
+                        if ev.node == "/pe/controller"])
+        spy("/diagnostics", DiagnosticArray, warned,            # rclpy: level is a byte (bytes)
+            lambda d: [s for s in d.status if s.name == "/pe/controller: controller" and s.level == b"\x01"
+                       and "finite" in {kv.key: kv.value for kv in s.values}.get("last_refusal", "")])
+        # an event published before the recorder's reader matched the controller's writer is lost
+        # (volatile): the accepted change is idempotent, so it is repeated until it is in the bag
+        for _ in range(5):
+            good = client.set_parameters([Parameter("pid_retuned.kd", value=[140.0, 140.0])])
+            assert executor.spin_until(good.done, 20.0) and good.result().results[0].successful
+            if executor.spin_until(lambda: ("pid_retuned.kd", [140.0, 140.0]) in events, 5.0):
+                break
         bad = client.set_parameters([Parameter("pid_retuned.kd", value=[math.nan, 140.0])])
         assert executor.spin_until(bad.done, 20.0)
         r = bad.result().results[0]
         assert not r.successful and "finite" in r.reason
-
-        def recorded():
-            c = rec.writer.counts
-            return c.get("/parameter_events", 0) >= 1 and c.get("/diagnostics", 0) >= 1
-        assert executor.spin_until(recorded, 20.0)
-        # the refusal's WARN reaches the bag (the controller reports at once on the change of level)
-        assert executor.spin_until(lambda: rec.writer.counts.get("/diagnostics", 0) >= 2, 10.0)
+        # the refusal's WARN reaches the bag (at once on the change of level, then at 1 Hz)
+        assert executor.spin_until(lambda: bool(warned), 30.0)
         executor.remove_node(rec)
         rec.destroy_node()
     finally:
