@@ -29,7 +29,7 @@ Interpolation
     across design points by construction (no state transformation, no jump at a
     grid speed). Stability between design points is NOT implied by stability at
     them; :func:`agb_controller.margins.speed_sweep` checks the frozen-speed
-    closed loop on a fine grid (tests/test_scheduled_lqr.py, 250 rpm).
+    closed loop on a fine grid (tests/agb_controller/test_scheduled_lqr.py, 250 rpm).
 
 Bumpless mode switching
     :meth:`ScheduledStateFeedbackController.bumpless` (and the single-point
@@ -49,7 +49,7 @@ import numpy as np
 
 from agb_controller.design_model import DesignModel, design_model
 from agb_controller.lqr import LQRDesign, StateFeedbackController, design_lqr
-from agb_plant_sim.params import ParamError, Params, load
+from agb_common.params import ParamError, Params, load
 
 __all__ = ["Schedule", "align", "design_schedule", "schedule_from_params",
            "ScheduledStateFeedbackController", "flip_design_model"]
@@ -206,7 +206,7 @@ def schedule_from_params(p: Params | None = None) -> Schedule:
     memoised in-process on the parameter digests and on disk (the bearing
     tables' cache directory, ``lqr_schedule_<hash>.npz``; about 0.5 s per
     design point the first time)."""
-    from agb_plant_sim.params import calibration_digest
+    from agb_plant_sim.calibration import calibration_digest
 
     p = p if p is not None else load("controller")
     s, sch = p.section("lqr"), p.section("lqr_scheduled")

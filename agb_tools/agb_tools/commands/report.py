@@ -167,7 +167,7 @@ def _sweep_section(folder: Path, out: Path):
 
 
 def run(args) -> Result:
-    from agb_plant_sim.params import load
+    from agb_common.params import load
     from agb_tools.report import Section, render
     out: Path = args.out
     regenerated, failed = [], []
