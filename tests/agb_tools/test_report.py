@@ -65,7 +65,7 @@ def test_nothing_to_report_is_a_one_line_error(tmp_path, capsys):
 def _readme_figure_table() -> list[tuple[list[str], list[str]]]:
     """(agb commands, files) of each row of the README's table "Figures of the thesis
     that the commands regenerate" (optional arguments in [...] taken as written)."""
-    text = (Path(__file__).resolve().parents[1] / "README.md").read_text()
+    text = (Path(__file__).resolve().parents[2] / "README.md").read_text()
     block = text.split("Figures of the thesis that the commands regenerate", 1)[1]
     rows = []
     for line in block.splitlines()[1:]:
@@ -102,7 +102,7 @@ def test_report_run_regenerates_what_the_readme_figure_table_lists():
             assert c in commands, f"README command {c!r} is not run by agb report --run"
             for f in files:
                 assert any(fnmatch.fnmatch(rf, f) or fnmatch.fnmatch(f, rf) for r in RECIPES for rf in r.files), f
-    readme = (Path(__file__).resolve().parents[1] / "README.md").read_text()
+    readme = (Path(__file__).resolve().parents[2] / "README.md").read_text()
     for r in RECIPES:
         for f in r.files:
             assert any(fnmatch.fnmatch(f, pat) for _, files in rows for pat in files) or f"`{f}`" in readme, f
