@@ -97,16 +97,26 @@ def _scheduled_rows(rpms):
     return M.speed_sweep(rpms, ("lqr_scheduled",), margins=False)
 
 
+#: [rpm] "after the critical speeds": the uncontrolled run-up peaks at 7,651 rpm (the first pair's
+#: criticals at 117-129 Hz, 7,000-7,700 rpm); from 8,500 rpm on the speed is past both criticals' half-power band
+AFTER_CRITICALS_RPM = 8500.0
+
+
 def test_scheduled_lqr_is_stable_and_damped_between_design_points():
-    """Must-show (issue 14): first-pair damping ratio >= 0.2 over the whole range,
-    checked at the midpoints between the design points (500 rpm off every grid
-    speed; the 250 rpm grid in the slow test), on the full sampled loop with the
-    valves. Measured (fitted rig): 0.30 .. 0.33 (lowest 0.30 at 12,000 rpm)."""
+    """Must-shows (issue 14) between the design points (500 rpm off every grid speed; the
+    250 rpm grid in the slow test), on the full sampled loop with the valves: first-pair
+    damping ratio >= 0.2 over the whole range, and past the critical speeds the steady
+    1X unbalance response not above the uncontrolled one. Measured (fitted rig, 250 rpm
+    grid): zeta1 0.27-0.42 (lowest 0.27 at 1,750 rpm); 1X / off from 8,500 rpm on
+    0.26-0.86 (largest at 12,000 rpm)."""
     rows = _scheduled_rows(np.arange(500.0, 12000.0, 1000.0))
     growth = max(r["lqr_scheduled"]["growth_per_s"] for r in rows)
     zeta = min(r["lqr_scheduled"]["zeta_min_pair1"] for r in rows)
     assert growth < M.GROWTH_FLOOR
     assert zeta >= 0.2
+    for r in rows:
+        if r["rpm"] >= AFTER_CRITICALS_RPM:
+            assert r["lqr_scheduled"]["unbalance_ratio_to_off"] <= 1.0, r["rpm"]
 
 
 @pytest.mark.slow
@@ -114,6 +124,26 @@ def test_scheduled_lqr_stable_and_damped_on_a_250_rpm_grid():
     rows = _scheduled_rows(np.arange(0.0, 12000.1, 250.0))
     assert all(r["lqr_scheduled"]["stable"] for r in rows)
     assert min(r["lqr_scheduled"]["zeta_min_pair1"] for r in rows) >= 0.2
+    assert max(r["lqr_scheduled"]["unbalance_ratio_to_off"] for r in rows if r["rpm"] >= AFTER_CRITICALS_RPM) <= 1.0
+
+
+@pytest.mark.verification
+def test_unbalance_ratio_is_the_sensitivity_in_the_unbalance_direction(plant7k):
+    """The steady 1X response relative to off is the output sensitivity S = (I - P K)^-1
+    at the spin frequency applied to the open-loop orbit: never above sigma_max |S|; and
+    sensitivity_at is sigma_max (I - P K)^-1 (a static gain K = k I, S formed directly)."""
+    for mode in ("pid_retuned", "lqr_scheduled"):
+        c = M.controller_ss(mode, rpm=7000.0)
+        ratio = M.unbalance_response(plant7k, c) / M.unbalance_response(plant7k, None)
+        assert ratio <= M.sensitivity_at(plant7k, c, 7000.0 / 60.0)[0] * (1 + 1e-9)
+    # u = k y with k scalar: S = (I - k P)^-1; check against the closed-loop matrix' response
+    k = -2e4
+    c = (np.zeros((1, 1)), np.zeros((1, 2)), np.zeros((2, 1)), k * np.eye(2))
+    f = 7000.0 / 60.0
+    z = np.exp(2j * math.pi * f * TS)
+    P = M._frf(plant7k.A, plant7k.B, plant7k.C, np.array([z]))[0]
+    S = np.linalg.inv(np.eye(2) - k * P)
+    assert M.sensitivity_at(plant7k, c, f)[0] == pytest.approx(np.linalg.svd(S, compute_uv=False)[0], rel=1e-9)
 
 
 # ------------------------------------------------------------------ margins table (must-show)
@@ -127,7 +157,7 @@ def table():
 def test_margins_table_across_speed_per_controller(table):
     """Must-show (issue 14), measured over 0-12,000 rpm every 1,000 rpm (fitted rig; disk
     margin to 1.2 kHz, worst channel): p 0.26-0.49, pid_retuned 0.90-0.95, lqr 0.72-0.86,
-    lqr_scheduled 0.73-0.81 (docs/notes/issue-14.md has the table); J4's PID
+    lqr_scheduled 0.54-0.91 (docs/notes/issue-14.md has the table); J4's PID
     diverges statically below ~9.5 krpm (README, controller.yaml: a real pole, +233 1/s at
     0 rpm with the valves) and has margin 0 there. The physical truths asserted: the
     stable controllers are stable at every speed with a positive margin; J4's PID's
@@ -158,7 +188,7 @@ def test_disk_margin_guarantees_simultaneous_gain_changes(table):
 
 
 def test_scheduled_first_pair_damping_at_the_table_speeds(table):
-    """Must-show (issue 14): first-pair damping ratio >= 0.2 (measured 0.30-0.33)."""
+    """Must-show (issue 14): first-pair damping ratio >= 0.2 (measured 0.36-0.42)."""
     assert min(r["lqr_scheduled"]["zeta_min_pair1"] for r in table) >= 0.2
 
 
@@ -171,16 +201,12 @@ def test_single_point_lqr_response_rises_above_off_past_10_krpm(table):
     assert table[3]["lqr"]["unbalance_ratio_to_off"] > 1.0 and table[4]["lqr"]["unbalance_ratio_to_off"] > 1.0
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "model cannot meet it with J4's weights: steady 1X response of lqr_scheduled / off = 1.11 at 10,000, "
-    "1.34 at 11,000, 1.35 at 12,000 rpm (single-point LQR 1.15 / 1.30 / 1.30). Cause, measured on the same "
-    "linear loop: not the design speed (the scheduled gains change moderately over 0-12 krpm: |K| 0.696-0.732e6, "
-    "per channel ux +24 %, uy -10 %) but the law's integral action (J4's R1 weights 25/25 on the error "
-    "integrals): the same scheduled gains with Ki = 0 give 0.76 / 0.99 / 1.07; the valves' lag adds ~10 % "
-    "(without valves 1.00 / 1.26 / 1.32)"))
 def test_scheduled_lqr_response_after_the_critical_speeds_not_above_off(table):
     """Must-show (issue 14): the scheduled LQR's vibration after the critical speeds no
-    longer rises above the uncontrolled level (steady 1X response, 10,000 and 12,000 rpm)."""
+    longer rises above the uncontrolled level (steady 1X response, 10,000 and 12,000 rpm).
+    Measured: 0.57 / 0.86 (single-point LQR 1.15 / 1.30; J4's weights alone, scheduled,
+    1.11 / 1.35). By design (scheduled_lqr.py, controller.yaml lqr_scheduled): the valves in
+    the design model and a weight on the disc's forward 1X whirl at the running speed."""
     for r in table[3:]:
         assert r["lqr_scheduled"]["unbalance_ratio_to_off"] <= 1.0, r["rpm"]
 
@@ -243,6 +269,13 @@ def test_agb_control_margins_and_schedule_cli(tmp_path, capsys):
     row = d["rows"][1]["lqr_scheduled"]
     assert row["stable"] and row["disk_margin"] > 0 and len(row["pair1_zeta"]) == 2
     assert all(abs(e["im"]) < 2 * math.pi * 500 for e in row["eigenvalues_below_500hz"])
+    assert main(["control", "sensitivity", "--speeds", "10000,12000", "--controllers", "lqr,lqr_scheduled",
+                 "--at", "12000", "--out", str(tmp_path), "--json", "--quiet"]) == 0
+    d = json.loads(capsys.readouterr().out)
+    assert (tmp_path / "sync_sensitivity.png").stat().st_size > 10_000
+    r = d["rows"][1]
+    assert r["rpm"] == 12000.0 and r["lqr"]["unbalance_ratio_to_off"] > 1.0 >= r["lqr_scheduled"]["unbalance_ratio_to_off"]
+    assert r["lqr_scheduled"]["unbalance_ratio_to_off"] <= r["lqr_scheduled"]["sync_sensitivity"] * (1 + 1e-9)
     assert main(["control", "schedule", "--out", str(tmp_path)]) == 0
     out = capsys.readouterr().out
     assert "|K| varies" in out and (tmp_path / "lqr_schedule.png").is_file()
@@ -286,21 +319,18 @@ def _bins(run, lo=9000.0, hi=12000.0, w=500.0):
 @pytest.mark.slow
 def test_runup_single_point_lqr_above_off_past_10_krpm(runups):
     """The issue's premise on the run-up (1,000 -> 12,000 rpm at 4,000 rpm/s): measured
-    peak per 500 rpm, 10,000-12,000 rpm: LQR 3.99/3.85/3.64/3.39 um vs off 3.42/3.01/2.72/2.50 um;
-    at the critical speeds (7,500 rpm) LQR 3.6 um vs off 16.7 um."""
+    peak per 500 rpm, 10,000-12,000 rpm: LQR 3.82/3.70/3.52/3.30 um vs off 3.42/3.01/2.72/2.50 um;
+    at the critical speeds (7,000-8,000 rpm) LQR 3.37 um vs off 16.75 um."""
     off, lqr = _bins(runups["off"], 10000.0), _bins(runups["lqr"], 10000.0)
     assert np.all(lqr > off)
     assert _bins(runups["lqr"], 7000.0, 8000.0).max() < 0.5 * _bins(runups["off"], 7000.0, 8000.0).max()
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(strict=True, reason=(
-    "model cannot meet it with J4's weights: run-up peak per 500 rpm, 10,000-12,000 rpm, lqr_scheduled "
-    "3.69/3.69/3.64/3.42 um vs off 3.42/3.01/2.72/2.50 um (single-point LQR 3.99/3.85/3.64/3.39 um); "
-    "the scheduled one is lower than the single-point one by up to 8 % but not below off: the cause is the "
-    "law's integral action (J4's R1 on the error integrals) and the valves' lag, not the design speed "
-    "(test_scheduled_lqr_response_after_the_critical_speeds_not_above_off)"))
 def test_runup_scheduled_lqr_not_above_off_after_the_critical_speeds(runups):
     """Must-show (issue 14) on the run-up: after the critical speeds (9,000-12,000 rpm)
-    the scheduled LQR's peak displacement is not above the uncontrolled one."""
+    the scheduled LQR's peak displacement is not above the uncontrolled one. Measured
+    (peak per 500 rpm, 9,000-12,000 rpm): lqr_scheduled 1.85/1.88/1.90/1.91/1.96/1.98 um vs
+    off 5.02/4.01/3.42/3.01/2.72/2.50 um (single-point LQR 3.85/3.86/3.82/3.70/3.52/3.30 um);
+    at the critical speeds (7,000-8,000 rpm) 1.64 um vs off 16.75 um."""
     assert np.all(_bins(runups["lqr_scheduled"]) <= _bins(runups["off"]))

@@ -1,6 +1,6 @@
 """Gain-scheduled LQR over speed (issue 14, agb_controller/scheduled_lqr.py):
-design points from the single-point design, one coordinate system along the
-grid, interpolation, frozen-speed stability and damping between the points,
+design points from the single-point design (plus the valves and the
+synchronous weight), one coordinate system along the grid, interpolation, frozen-speed stability and damping between the points,
 the controller core against its linear law, bumpless switching, and the mode
 on the controller node."""
 from __future__ import annotations
@@ -31,13 +31,19 @@ def test_grid_is_the_yaml_one_and_covers_the_speed_range(sched):
     assert sched.rpms[0] == 0.0 and sched.rpms[-1] == pp.float("fe_linear.max_rpm")
 
 
-def test_each_design_point_is_the_single_point_design_at_that_speed(sched):
-    """At 8,000 rpm (J4's design speed) the scheduled compensator IS the single-point
-    LQR up to the modal coordinates' signs: K solves the same Riccati equation in
-    coordinates x' = P x (P = diag(+-1)), so K' = K P exactly (round-off), and the
-    regulator poles are the same."""
+#: the schedule without lqr_scheduled's additions (valves, synchronous weight): J4's design at each speed
+_PLAIN = ["lqr_scheduled.design_valves=false", "lqr_scheduled.synchronous_weight=0.0"]
+
+
+def test_each_design_point_is_the_single_point_design_at_that_speed():
+    """Without lqr_scheduled's additions, at 8,000 rpm (J4's design speed) the scheduled
+    compensator IS the single-point LQR up to the modal coordinates' signs: K solves the
+    same Riccati equation in coordinates x' = P x (P = diag(+-1)), so K' = K P exactly
+    (round-off), and the regulator poles are the same."""
     d = design_from_params(load("controller"))
-    m = sched.matrices(8000.0)
+    plain = schedule_from_params(load("controller", _PLAIN + ["lqr_scheduled.speeds_rpm=[7000.0, 8000.0]"]))
+    assert plain.layout == (8, 0, 0)
+    m = plain.matrices(8000.0)
     s = np.sign(np.sum(m["K"] * d.K, axis=0))                     # per column
     assert set(np.unique(s)) <= {-1.0, 1.0}
     np.testing.assert_allclose(m["K"], d.K * s[None, :], rtol=1e-6, atol=1e-6 * np.abs(d.K).max())
@@ -46,6 +52,45 @@ def test_each_design_point_is_the_single_point_design_at_that_speed(sched):
     Ka = np.hstack([m["K"], -m["Ki"]])
     reg = np.sort_complex(np.linalg.eigvals(Fa - Ga @ Ka))
     assert reg == pytest.approx(np.sort_complex(d.reg_poles), abs=1e-9)
+
+
+def test_design_point_adds_the_valves_and_the_synchronous_filter(sched):
+    """The compensator model of each design point is [rotor's 8 reduced states, 2 valve
+    states per channel, the 2-state forward-whirl filter at the design speed]: the valve
+    block is margins.valve_state_space at the small-signal slope, run open loop (zero
+    rows of L); the filter is driven by the measurement (its rows of L are I, its rows
+    of F are [C, 0, rho R(Omega Ts)] with zeta_w Omega = -ln(rho)/Ts)."""
+    from agb_controller.margins import small_signal_slope, valve_state_space
+    from agb_controller.scheduled_lqr import synchronous_filter
+    assert sched.layout == (8, 4, 2)
+    cp = load("controller")
+    zw = cp.float("lqr_scheduled.synchronous_damping")
+    Av = valve_state_space(small_signal_slope()[0])[0]
+    for i, r in enumerate(sched.rpms):
+        F, L, C = sched.F[i], sched.L[i], sched.C[i]
+        np.testing.assert_array_equal(F[8:12, 8:12], np.kron(np.eye(2), Av))
+        assert np.all(L[8:12] == 0.0) and np.array_equal(L[12:], np.eye(2))
+        Aw, b = synchronous_filter(r, 2e-4, zw)
+        np.testing.assert_allclose(F[12:, 12:], Aw, rtol=1e-15)
+        np.testing.assert_array_equal(F[12:, :8], C[:, :8])
+        th = r * RPM * 2e-4
+        assert np.linalg.eigvals(Aw) == pytest.approx(np.exp(-zw * max(r * RPM, 2 * math.pi * 5.0) * 2e-4)
+                                                    * np.exp(np.array([1j, -1j]) * th), abs=1e-12)
+        assert abs(np.exp(1j * th) - Aw[0, 0] - 1j * Aw[1, 0]) == pytest.approx(b, rel=1e-12)   # unit gain at 1X
+
+
+def test_synchronous_filter_estimate_is_the_filter_of_the_measurement(sched):
+    """In the running controller (interpolated between design points) the filter's states
+    are the band filter of the measured y = r - e, whatever the observer's estimate."""
+    c = build_controller("lqr_scheduled")
+    c.set_speed(10500.0 * RPM)
+    m = sched.matrices(10500.0)
+    rng = np.random.default_rng(3)
+    rf = np.zeros(2)
+    for e in rng.normal(0.0, 1e-6, (40, 2)):
+        c.update(e)
+        rf = m["F"][12:, 12:] @ rf + (-e)
+        np.testing.assert_allclose(c.xh[12:], rf, rtol=1e-9, atol=1e-18)
 
 
 def test_alignment_is_a_signed_identity_and_catches_a_mode_swap():
@@ -90,7 +135,7 @@ def test_controller_core_runs_the_interpolated_linear_law(sched):
     assert c.rpm == pytest.approx(7250.0)
     m = sched.matrices(7250.0)
     rng = np.random.default_rng(2)
-    x, zi = np.zeros(8), np.zeros(2)
+    x, zi = np.zeros(m["F"].shape[0]), np.zeros(2)
     for e in rng.normal(0.0, 1e-6, (50, 2)):
         u = -m["K"] @ x + m["Ki"] @ zi
         np.testing.assert_allclose(c.update(e), u, rtol=1e-9, atol=1e-15)
@@ -137,6 +182,10 @@ def test_bad_speed_grid_is_a_one_line_error():
     for bad in ("[0.0, 5000.0, 4000.0]", "[]", "'fast'"):
         with pytest.raises(ParamError, match="lqr_scheduled.speeds_rpm"):
             schedule_from_params(load("controller", [f"lqr_scheduled.speeds_rpm={bad}"]))
+    with pytest.raises(ParamError, match="lqr_scheduled.design_valves"):
+        schedule_from_params(load("controller", ["lqr_scheduled.design_valves=3"]))
+    with pytest.raises(ParamError, match="lqr_scheduled.synchronous_weight"):
+        schedule_from_params(load("controller", ["lqr_scheduled.synchronous_weight=-1.0"]))
 
 
 def test_disk_cache_gives_the_same_schedule(sched, tmp_path, monkeypatch):

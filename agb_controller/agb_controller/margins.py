@@ -55,7 +55,7 @@ from agb_plant_sim.params import Params, load
 
 __all__ = ["SampledPlant", "sampled_plant", "controller_ss", "closed_loop", "loop_frequency_grid",
            "analyse", "speed_sweep", "UNCERTAINTY", "Perturbation", "robustness", "CONTROLLERS",
-           "disk_gain_phase"]
+           "disk_gain_phase", "valve_state_space", "small_signal_slope", "sensitivity_at"]
 
 #: controllers analysed by default (controller.yaml modes)
 CONTROLLERS = ("p", "pid", "pid_retuned", "lqr", "lqr_scheduled")
@@ -118,9 +118,10 @@ def _valve_params(valve_params: Params | None = None):
     return _VALVES[key]
 
 
-def _valve_ss(slope: float, valve_params: Params | None = None):
+def valve_state_space(slope: float, valve_params: Params | None = None):
     """One valve as w+ = Av w + bv u, u_eff = cv w + dv u (frf.valve_tf's
-    V(z) = z e1' (zI - Av)^-1 bv)."""
+    V(z) = z e1' (zI - Av)^-1 bv): (Av, bv, cv, dv). Also the valve model of the
+    scheduled LQR's design (scheduled_lqr.py)."""
     vp = _valve_params(valve_params)
     kp, kd, N, t = vp.kp, vp.kd, vp.derivative_filter, vp.sample_time
     g = float(slope)
@@ -129,6 +130,9 @@ def _valve_ss(slope: float, valve_params: Params | None = None):
     bv = np.array([g * (ff + kp + N * kd), t * N * kd])
     # V(z) = z e1'(zI - Av)^-1 bv = e1' bv + e1' Av (zI - Av)^-1 bv
     return Av, bv, Av[0].copy(), float(bv[0])
+
+
+_valve_ss = valve_state_space
 
 
 def small_signal_slope(valve_params: Params | None = None) -> tuple[float, float]:
@@ -390,6 +394,7 @@ def speed_sweep(rpms, modes=CONTROLLERS, cp: Params | None = None, plant_params:
             a = row[m] = analyse(pl, c, split, margins)
             a["unbalance_m_per_n"] = u = unbalance_response(pl, c)
             a["unbalance_ratio_to_off"] = u / u0 if r > 0 and u0 > 0 else math.nan
+            a["sync_sensitivity"] = float(sensitivity_at(pl, c, r / 60.0)[0]) if r > 0 else math.nan
         rows.append(row)
         if progress:
             progress(k + 1, len(rpms), float(r))
@@ -466,10 +471,11 @@ def robustness(rpms, samples: list[dict], modes=CONTROLLERS, cp: Params | None =
     """:func:`speed_sweep` for every sample (dict of UNCERTAINTY values; missing
     ones nominal; ``valve_slope`` the stacks' slope): per mode the smallest disk
     margin and first-pair damping and the largest growth over speeds, per
-    sample, and the worst sample."""
+    sample, the worst sample, and per speed the largest 1X response / off."""
     cp = cp if cp is not None else load("controller")
     plant_params = plant_params if plant_params is not None else load("agb_plant_sim:plant")
-    res = {m: {"disk_margin": [], "zeta_pair1": [], "growth": [], "stable": []} for m in modes}
+    res = {m: {"disk_margin": [], "zeta_pair1": [], "growth": [], "stable": [], "unbalance_ratio": []}
+           for m in modes}
     cases = []
     for si, smp in enumerate(samples):
         pert = Perturbation(smp)
@@ -482,6 +488,7 @@ def robustness(rpms, samples: list[dict], modes=CONTROLLERS, cp: Params | None =
             res[m]["zeta_pair1"].append(min(r[m]["zeta_min_pair1"] for r in rows))
             res[m]["growth"].append(max(r[m]["growth_per_s"] for r in rows))
             res[m]["stable"].append(all(r[m]["stable"] for r in rows))
+            res[m]["unbalance_ratio"].append([r[m]["unbalance_ratio_to_off"] for r in rows])
         if progress:
             progress(si + 1, len(samples))
     out = {"cases": cases, "rpms": list(map(float, rpms)), "modes": {}}
@@ -492,8 +499,28 @@ def robustness(rpms, samples: list[dict], modes=CONTROLLERS, cp: Params | None =
                            "worst_disk_margin": float(r["disk_margin"].min()), "worst_case": cases[w],
                            "worst_zeta_pair1": float(r["zeta_pair1"].min()),
                            "worst_zeta_case": cases[int(np.argmin(r["zeta_pair1"]))],
-                           "stable_fraction": float(r["stable"].mean())}
+                           "stable_fraction": float(r["stable"].mean()),
+                           # per speed: the largest steady 1X response / off over the cases (nan at 0 rpm)
+                           "unbalance_ratio_max": np.max(r["unbalance_ratio"], axis=0).tolist()}
     return out
+
+
+def sensitivity_at(pl: SampledPlant, ctrl, freqs_hz) -> np.ndarray:
+    """[-] sigma_max of the output sensitivity S_o(z) = (I - P(z) K(z))^-1 at
+    z = exp(i 2 pi f Ts) for ``freqs_hz`` (P: valve command -> disc, with the
+    valves; K: the controller's y -> u): the factor by which the loop changes
+    a disc displacement of that frequency in the worst direction. The steady
+    unbalance response relative to off (:func:`unbalance_response`) is
+    |S_o Pf f| / |Pf f| at the spin frequency: S_o in the unbalance's direction,
+    at most this. 1 for ``ctrl`` None."""
+    f = np.atleast_1d(np.asarray(freqs_hz, float))
+    if ctrl is None:
+        return np.ones(len(f))
+    z = np.exp(2j * math.pi * f * pl.ts)
+    P = _frf(pl.A, pl.B, pl.C, z, pl.eig)
+    Kz = _ctrl_frf(ctrl, z)
+    S = np.linalg.inv(np.eye(2)[None] - np.einsum("fij,fjk->fik", P, Kz))
+    return np.linalg.svd(S, compute_uv=False)[:, 0]
 
 
 def unbalance_response(pl: SampledPlant, ctrl) -> float:

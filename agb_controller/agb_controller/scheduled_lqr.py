@@ -7,9 +7,39 @@ Design points
     At every speed of ``controller.yaml`` ``lqr_scheduled.speeds_rpm`` the
     design model of :mod:`agb_controller.design_model` (the same FE + MRE
     model, reduction and ZOH as the single-point LQR, the film coefficients
-    at that speed) gets the single-point design of :func:`lqr.design_lqr`
-    with the weights, state unit and observer poles of the ``lqr`` section
-    (J4's R1, R2 and observer poles): only the design speed changes.
+    at that speed) gets the design of :func:`design_point`: J4's weights,
+    state unit and observer poles of the ``lqr`` section (R1, R2, the
+    observer of :func:`lqr.design_lqr`), and two additions (NOT in the thesis;
+    ``lqr_scheduled`` section, all 0 gives exactly the single-point design at
+    that speed):
+
+    * the piezo valves' small-signal dynamics in the design model
+      (``design_valve_slope``; the local PD loop and the strain gauge's
+      one-sample delay, margins.valve_state_space, as the simulated loop has
+      them; J4 neglects them, thesis sec. 3.2). Their states are driven by the
+      command the controller applied, so the observer runs them open loop
+      (zero rows of L: their estimate is exact up to the model);
+    * a synchronous (1X) weight: a forward-whirl band filter at the design
+      speed on the disc displacement, r+ = rho R(Omega Ts) r + (X, Y), with
+      R a rotation (X + iY = e^{i Omega t} is the unbalance's forward whirl),
+      rho = exp(-zeta_w Omega Ts) (``synchronous_damping`` zeta_w: half-power
+      band +-zeta_w Omega), and the weight ``synchronous_weight`` (in R1's units)
+      on its output normalised to unit gain at Omega: the LQR cost then
+      penalises the disc's 1X orbit at the running speed (frequency-shaped LQ,
+      Gupta 1980; Anderson & Moore, Optimal Control, ch. 9), where J4's cost
+      weighs the modes' displacements at every frequency alike. The filter is
+      driven by the measured y (its rows of L are its input matrix, so its
+      estimate is the filter of the measurement).
+
+    Why (docs/notes/issue-14.md): the unbalance response relative to the
+    uncontrolled rotor is the output sensitivity S(z) = (I - P(z) C(z))^-1 at
+    z = exp(i Omega Ts) in the unbalance's direction. J4's design lowers |S|
+    at the critical speeds and, by the sensitivity integral (waterbed), raises
+    it above 1 just past them, where the speed is after the criticals: the
+    1X rises above off (1.1-1.35 x at 10-12 krpm). The scheduled design knows
+    the running speed, so it can weigh exactly that frequency; the
+    amplification moves to frequencies the unbalance does not excite at that
+    speed (below the critical speeds when running above them).
 
 One state coordinate system over speed
     The reduced states are modal, x_r = [eta_1..eta_4, deta_1..deta_4], eta_j
@@ -51,8 +81,8 @@ from agb_controller.design_model import DesignModel, design_model
 from agb_controller.lqr import LQRDesign, StateFeedbackController, design_lqr
 from agb_plant_sim.params import ParamError, Params, load
 
-__all__ = ["Schedule", "align", "design_schedule", "schedule_from_params",
-           "ScheduledStateFeedbackController", "flip_design_model"]
+__all__ = ["Schedule", "align", "design_schedule", "schedule_from_params", "design_point",
+           "synchronous_filter", "ScheduledStateFeedbackController", "flip_design_model", "SYNC_FLOOR_HZ"]
 
 RPM = math.pi / 30.0
 
@@ -96,12 +126,18 @@ class Schedule:
     Ki: np.ndarray
     L: np.ndarray
     digest: str = ""
+    #: compensator model states: [rotor's reduced states, valves, synchronous filter] (counts)
+    layout: tuple[int, int, int] = (8, 0, 0)
 
     @classmethod
     def from_designs(cls, rpms, designs: list[LQRDesign], digest: str = "") -> Schedule:
         st = {k: np.stack([getattr(d, k) if k in ("K", "Ki", "L") else getattr(d.dm, "Cr" if k == "C" else k)
                            for d in designs]) for k in ("F", "G", "C", "K", "Ki", "L")}
-        return cls(np.asarray(rpms, float), designs, designs[0].dm.ts, digest=digest, **st)
+        nr = designs[0].dm.Ar.shape[0]
+        n = st["F"].shape[1]
+        # the valves add 4 states, the synchronous filter 2 (design_point's order)
+        layout = {0: (nr, 0, 0), 2: (nr, 0, 2), 4: (nr, 4, 0), 6: (nr, 4, 2)}[n - nr]
+        return cls(np.asarray(rpms, float), designs, designs[0].dm.ts, digest=digest, layout=layout, **st)
 
     def weights(self, rpm: float) -> tuple[int, float]:
         """(i, w): the compensator at ``rpm`` is (1 - w) point i + w point i + 1."""
@@ -131,21 +167,99 @@ class Schedule:
         return SimpleNamespace(dm=dm, K=m["K"], Ki=m["Ki"], L=m["L"])
 
     def gain_norms(self, rpms) -> dict:
-        """|K|, |Ki|, |L| (Frobenius) of the interpolated compensator at ``rpms``,
-        and the regulator's largest direct position gain per channel [V/m]."""
-        out = {"rpm": np.asarray(rpms, float), "K": [], "Ki": [], "L": []}
+        """|K|, |L| on the rotor's reduced states, |Ki| and |K| on the synchronous
+        filter (Frobenius) of the interpolated compensator at ``rpms``."""
+        nr, nv, nw = self.layout
+        out = {"rpm": np.asarray(rpms, float), "K": [], "Ki": [], "L": [], "K_sync": []}
         for r in out["rpm"]:
             m = self.matrices(r)
-            for k in ("K", "Ki", "L"):
-                out[k].append(float(np.linalg.norm(m[k])))
+            out["K"].append(float(np.linalg.norm(m["K"][:, :nr])))        # on the rotor's reduced states
+            out["Ki"].append(float(np.linalg.norm(m["Ki"])))
+            out["L"].append(float(np.linalg.norm(m["L"][:nr])))
+            out["K_sync"].append(float(np.linalg.norm(m["K"][:, nr + nv:])) if nw else 0.0)
         return {k: np.asarray(v) for k, v in out.items()}
+
+
+#: [Hz] the synchronous filter's bandwidth is zeta_w x max(f_spin, this): at standstill (no unbalance force)
+#: the filter at 0 Hz would be an undamped integrator with zero weight; with the floor it is a low-pass of
+#: bandwidth zeta_w x 5 Hz (5 Hz: the bottom of margins.py's first-mode band)
+SYNC_FLOOR_HZ = 5.0
+
+
+def synchronous_filter(rpm: float, ts: float, damping: float) -> tuple[np.ndarray, np.ndarray]:
+    """(Aw, b) of the forward-whirl band filter r+ = Aw r + b (X, Y) at ``rpm``
+    (module doc): Aw = rho R(Omega Ts), b the scalar input gain (1 - rho) that
+    gives unit gain |r| = |X + iY| for a forward whirl at Omega."""
+    om = rpm * RPM
+    rho = math.exp(-damping * max(om, 2 * math.pi * SYNC_FLOOR_HZ) * ts)
+    c, s = math.cos(om * ts), math.sin(om * ts)
+    return rho * np.array([[c, -s], [s, c]]), 1.0 - rho
+
+
+def design_point(dm: DesignModel, R1, R2, observer_poles, state_unit: float, observer_speed: float,
+                 valve_slope: float = 0.0, sync_weight: float = 0.0, sync_damping: float = 0.2,
+                 valve_params: Params | None = None) -> LQRDesign:
+    """One design point (module doc): :func:`lqr.design_lqr` on ``dm`` (its
+    observer gain L and, without the additions, the whole design), then with
+    ``valve_slope`` > 0 the valves and with ``sync_weight`` > 0 the synchronous
+    filter appended to the model (states [x_r, valves (2 per channel), r,
+    integrals]) and the regulator designed again on it with Q = diag(R1 on
+    x_r, 0 on the valves, sync_weight x gain normalisation on r, R1's integral
+    weights) / state_unit^2. Returns an :class:`lqr.LQRDesign` whose ``dm.F``,
+    ``dm.G``, ``dm.Cr`` are the augmented compensator model (``dm.Ar`` ...
+    stay the reduced rotor model's)."""
+    import control
+
+    from agb_controller.lqr import augmented
+
+    d0 = design_lqr(dm, R1, R2, observer_poles, state_unit=state_unit, observer_speed=observer_speed)
+    if valve_slope <= 0 and sync_weight <= 0:
+        return d0
+    R1 = np.asarray(R1, float)
+    if R1.ndim != 1:
+        raise ValueError("lqr_scheduled's additions need R1 as a diagonal (list)")
+    n = dm.F.shape[0]
+    F, G, C, L = dm.F, dm.G, dm.Cr, d0.L
+    q = list(R1[:n])
+    if valve_slope > 0:
+        from agb_controller.margins import valve_state_space
+        Av, bv, cv, dv = valve_state_space(valve_slope, valve_params)
+        Avb, Bvb, Cvb = np.kron(np.eye(2), Av), np.kron(np.eye(2), bv[:, None]), np.kron(np.eye(2), cv[None, :])
+        m = F.shape[0]
+        F = np.block([[F, G @ Cvb], [np.zeros((4, m)), Avb]])
+        G = np.vstack([G * dv, Bvb])
+        C = np.hstack([C, np.zeros((2, 4))])
+        L = np.vstack([L, np.zeros((4, 2))])
+        q += [0.0] * 4
+    if sync_weight > 0:
+        if not sync_damping > 0:
+            raise ValueError(f"synchronous_damping must be > 0, got {sync_damping}")
+        Aw, b = synchronous_filter(dm.rpm, dm.ts, sync_damping)
+        m = F.shape[0]
+        # the filter's state is kept unscaled (input gain 1, so its rows of F and L do not change with
+        # speed and interpolate exactly); the gain normalisation b goes into its weight
+        F = np.block([[F, np.zeros((m, 2))], [C, Aw]])
+        G = np.vstack([G, np.zeros((2, 2))])
+        C = np.hstack([C, np.zeros((2, 2))])
+        L = np.vstack([L, np.eye(2)])
+        q += [sync_weight * b * b] * 2
+    q += list(R1[n:])
+    Q = np.diag(q) / state_unit ** 2
+    R2m = np.diag(np.asarray(R2, float)) if np.ndim(R2) == 1 else np.asarray(R2, float)
+    Fa, Ga = augmented(F, G, C)
+    Ka, S, E = control.dlqr(Fa, Ga, Q, R2m)
+    Ka = np.asarray(Ka)
+    N = F.shape[0]
+    return LQRDesign(replace(dm, F=F, G=G, Cr=C), Ka[:, :N], -Ka[:, N:], L, Q, R2m, np.asarray(S),
+                     np.asarray(E), np.linalg.eigvals(F - L @ C), state_unit, observer_speed)
 
 
 def design_schedule(rpms, ts: float = 2e-4, n_modes: int = 4, plant_params: Params | None = None,
                     **lqr_kwargs) -> Schedule:
     """Design points at ``rpms`` (increasing), signs aligned from the first
-    point on; ``lqr_kwargs`` go to :func:`lqr.design_lqr` (R1, R2,
-    observer_poles, state_unit, observer_speed)."""
+    point on; ``lqr_kwargs`` go to :func:`design_point` (R1, R2,
+    observer_poles, state_unit, observer_speed, valve_slope, sync_weight,
+    sync_damping)."""
     rpms = np.asarray(rpms, float)
     if rpms.ndim != 1 or len(rpms) < 1 or np.any(np.diff(rpms) <= 0) or not np.all(np.isfinite(rpms)):
         raise ValueError(f"design speeds must be finite and strictly increasing, got {rpms.tolist()}")
@@ -155,14 +269,14 @@ def design_schedule(rpms, ts: float = 2e-4, n_modes: int = 4, plant_params: Para
         if prev is not None:
             dm = align(dm, prev)
         prev = dm
-        designs.append(design_lqr(dm, **lqr_kwargs))
+        designs.append(design_point(dm, **lqr_kwargs))
     return Schedule.from_designs(rpms, designs, "|".join(d.dm.digest for d in designs))
 
 
 _SCHEDULES: dict[str, Schedule] = {}
 _FIELDS = ("F", "G", "C", "K", "Ki", "L")
 #: bump when the design or the file layout changes (invalidates the disk cache)
-CACHE_VERSION = 1
+CACHE_VERSION = 2
 
 
 def _cache_path(key: str):
@@ -181,7 +295,8 @@ def _load_cached(key: str, ts: float) -> Schedule | None:
         return None
     try:
         with np.load(path) as z:
-            return Schedule(z["rpms"], None, ts, *(z[f] for f in _FIELDS), digest=str(z["digest"]))
+            return Schedule(z["rpms"], None, ts, *(z[f] for f in _FIELDS), digest=str(z["digest"]),
+                            layout=tuple(int(v) for v in z["layout"]))
     except (OSError, KeyError, ValueError):
         return None                      # unreadable: designed again and rewritten
 
@@ -194,10 +309,24 @@ def _store(key: str, sch: Schedule) -> None:
         path.parent.mkdir(parents=True, exist_ok=True)
         fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".npz")
         with os.fdopen(fd, "wb") as fh:
-            np.savez(fh, rpms=sch.rpms, digest=np.array(sch.digest), **{f: getattr(sch, f) for f in _FIELDS})
+            np.savez(fh, rpms=sch.rpms, digest=np.array(sch.digest), layout=np.array(sch.layout),
+                     **{f: getattr(sch, f) for f in _FIELDS})
         os.replace(tmp, path)           # atomic: parallel runs never read half a file
     except OSError:
         pass                            # a read-only cache only costs the design time
+
+
+def _design_valve_slope(p: Params, sch) -> float:
+    """[V/V] the stack slope of the valves in the design model: ``design_valves`` true -> the
+    small-signal slope after a reversal (margins.small_signal_slope, valve.yaml with the calibration:
+    the loop's operating condition, micron orbits are minor loops); false -> 0 (no valves)."""
+    v = sch.get_any("design_valves", False)
+    if not isinstance(v, bool):
+        raise ParamError(p.source, "lqr_scheduled.design_valves", f"expected true or false, got {v!r}")
+    if not v:
+        return 0.0
+    from agb_controller.margins import small_signal_slope
+    return small_signal_slope()[0]
 
 
 def schedule_from_params(p: Params | None = None) -> Schedule:
@@ -222,7 +351,8 @@ def schedule_from_params(p: Params | None = None) -> Schedule:
     if any(b <= a for a, b in zip(rpms, rpms[1:])) or not all(math.isfinite(v) and v >= 0 for v in rpms):
         raise ParamError(p.source, "lqr_scheduled.speeds_rpm",
                          f"speeds must be finite, >= 0 and strictly increasing, got {rpms}")
-    key = "|".join([s.digest(), sch.digest(), plant.digest(), repr(ts), calibration_digest()])
+    key = "|".join([s.digest(), sch.digest(), plant.digest(), repr(ts), calibration_digest(),
+                    load("agb_plant_sim:valve").digest()])
     if key not in _SCHEDULES and (cached := _load_cached(key, ts)) is not None:
         _SCHEDULES[key] = cached
     if key not in _SCHEDULES:
@@ -234,7 +364,10 @@ def schedule_from_params(p: Params | None = None) -> Schedule:
                 rpms, ts, n_modes, plant, R1=s.floats("r1", 2 * n_modes + 2), R2=s.floats("r2", 2),
                 observer_poles=s.floats("observer_poles", 2 * n_modes),
                 state_unit=s.float("state_unit", positive=True),
-                observer_speed=s.float("observer_speed", 1.0, positive=True))
+                observer_speed=s.float("observer_speed", 1.0, positive=True),
+                valve_slope=_design_valve_slope(p, sch),
+                sync_weight=sch.float("synchronous_weight", 0.0, nonnegative=True),
+                sync_damping=sch.float("synchronous_damping", 0.2, positive=True))
         except ValueError as exc:
             raise ParamError(p.source, "lqr_scheduled.speeds_rpm", str(exc)) from None
         _store(key, _SCHEDULES[key])

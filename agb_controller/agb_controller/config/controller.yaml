@@ -103,13 +103,34 @@ lqr_scheduled:
   # Gain-scheduled LQR over the measured speed (issue 14, agb_controller/scheduled_lqr.py). NOT in the
   # thesis: J4 designs once at 8,000 rpm and names the film's speed dependence as a main model error.
   # At each speed below the design of section `lqr` (same design model, J4's R1/R2, state_unit,
-  # observer poles and observer_speed; only the design speed changes); the compensator (F, G, C, K, Ki,
-  # L) is interpolated linearly in speed in sign-aligned modal coordinates, clamped outside the grid.
+  # observer poles and observer_speed) with the design speed changed and two additions (design_valves,
+  # synchronous_weight/damping; false/0 give exactly section `lqr`'s design at each speed); the
+  # compensator (F, G, C, K, Ki, L) is interpolated linearly in speed in sign-aligned modal coordinates,
+  # clamped outside the grid.
   # Grid: the plant's speed range 0-12,000 rpm (plant.yaml fe_linear.max_rpm, the rig's top speed),
-  # 1,000 rpm apart (chosen: the gains change smoothly with speed on the calibrated rig: |K| 0.696e6 at
-  # 0 rpm ... 0.732e6 at 12,000 rpm, per channel ux +24 %, uy -10 %; first modes 117/125 -> 118/129 Hz;
-  # the closed loop with the valves is checked at every 250 rpm, tests/test_margins.py: stable, first-pair
-  # damping 0.30-0.33). Measured (docs/notes/issue-14.md): it does NOT bring the 1X response past 10 krpm
-  # below the uncontrolled one (1.11-1.35 x off, single-point 1.15-1.30 x): the cause is J4's integral
-  # weights, not the design speed.
+  # 1,000 rpm apart (chosen: the gains change smoothly with speed on the calibrated rig; the closed loop
+  # with the valves is checked at every 250 rpm, tests/test_margins.py).
   speeds_rpm: [0.0, 1000.0, 2000.0, 3000.0, 4000.0, 5000.0, 6000.0, 7000.0, 8000.0, 9000.0, 10000.0, 11000.0, 12000.0]
+  # [-] NOT in the thesis (J4 and thesis sec. 3.2 neglect the piezo dynamics). The valves' small-signal
+  # dynamics (local PD loop + strain gauge's one-sample delay, margins.valve_state_space, at the stack's
+  # slope after a reversal, 0.605 V/V: micron orbits are minor loops) in the design model, as the plant
+  # has them: 4 states run open loop in the observer. Measured (docs/notes/issue-14.md, one design point
+  # at 10,000 rpm, J4's weights): first-pair damping 0.31 -> 0.41, 1X response / off 1.17 -> 1.08.
+  design_valves: true
+  # [R1 units, on states in state_unit] NOT in the thesis. Weight of the disc's synchronous (1X) forward
+  # whirl at the design speed (scheduled_lqr.py: a forward-whirl band filter at Omega, unit gain there).
+  # Why: with J4's cost alone the steady 1X response after the critical speeds rises above the
+  # uncontrolled rotor (|S(i Omega)| > 1: 1.11-1.35 x at 10-12 krpm), the issue's must-show. The weight's
+  # scale is J4's: x 1, 2, 5 of J4's first-mode displacement weight (3900) on the nominal calibrated linear
+  # loop with the valves give 1X / off at 12,000 rpm 1.13 / 1.02 / 0.86 (the worst speed past the
+  # criticals), smallest disk margin at the speeds checked 0.65 / 0.59 / 0.54; 5 x (the smallest of the
+  # 1-2-5 steps with |S(i Omega)| < 1 after the critical speeds, with ~15 % to spare) is chosen. The cost:
+  # the amplification moves below the critical speeds' band at that speed (20-80 Hz at 12 krpm, where the
+  # unbalance does not excite it) and the disk margins drop from 0.73-0.81 to 0.54-0.91 (250 rpm grid;
+  # +-4.7 dB / 30 deg at the worst, 11,000 rpm).
+  synchronous_weight: 19500.0
+  # [-] NOT in the thesis. Band of the synchronous filter: pole damping zeta_w, half-power band
+  # +-zeta_w Omega (+-20 %: wider than the 1,000 rpm grid step above 5,000 rpm, so the weight covers the
+  # speed between design points; and the filter's own pole is damped at least as the must-show's
+  # first-pair floor 0.2, so it does not ring in the disc response)
+  synchronous_damping: 0.2

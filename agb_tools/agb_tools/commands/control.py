@@ -1,8 +1,11 @@
-"""``agb control design|rootlocus|frf|margins|schedule``: the model-based controllers on the design model.
+"""``agb control design|rootlocus|frf|margins|sensitivity|schedule``: the model-based controllers on the design model.
 
 ``margins`` (issue 14): eigenvalues, first-pair damping, disk margins of the sampled loop with the
 valves across speed per controller, robustness over the uncertainty box (agb_controller/margins.py).
 ``schedule``: the gain-scheduled LQR's design grid and its gains against speed (scheduled_lqr.py).
+``sensitivity``: the output sensitivity S = (I - P K)^-1 of the sampled loop at the running speed
+(the steady 1X unbalance response relative to off is S in the unbalance's direction) across speed,
+and sigma_max |S| against frequency at a few speeds.
 
 ``design``: the linear design model at the operating point of
 ``controller.yaml`` ``lqr`` (J4: 8,000 rpm, 4 bar, 5 V; pressure and bias are
@@ -98,6 +101,19 @@ def register(sub, common):
     m.add_argument("--no-plot", action="store_true", help="skip the PNG")
     m.add_argument("--quiet", action="store_true", help="no progress lines")
     m.set_defaults(func=cmd_margins)
+
+    se = ss.add_parser("sensitivity", parents=[common],
+                       help="output sensitivity |S| at the running speed (1X) across speed per controller, "
+                            "and |S| against frequency at a few speeds (issue 14), PNG")
+    se.add_argument("--speeds", default="500:12000:250",
+                    help="speeds, start:stop:step or a comma list [rpm] (default 500:12000:250)")
+    se.add_argument("--controllers", default="pid_retuned,lqr,lqr_scheduled",
+                    help="controller modes of controller.yaml (default pid_retuned,lqr,lqr_scheduled)")
+    se.add_argument("--at", default="3000,7500,10000,12000",
+                    help="speeds of the |S| against frequency panel [rpm] (default 3000,7500,10000,12000)")
+    se.add_argument("--no-plot", action="store_true", help="skip the PNG")
+    se.add_argument("--quiet", action="store_true", help="no progress lines")
+    se.set_defaults(func=cmd_sensitivity)
 
     sc = ss.add_parser("schedule", parents=[common],
                        help="gain-scheduled LQR (lqr_scheduled): design grid, gains against speed, PNG")
@@ -550,6 +566,8 @@ def _margins_text(d) -> str:
                      f"5/50/95 % {np.percentile(x['disk_margin'], 5):.3f}/{np.percentile(x['disk_margin'], 50):.3f}/"
                      f"{np.percentile(x['disk_margin'], 95):.3f}; worst at "
                      + (", ".join(f"{k}={v:.4g}" for k, v in wc["sample"].items()) or "nominal"))
+            L.append(f"  {'':<13} largest 1X / off over the cases per speed: " + ", ".join(
+                f"{r:.0f} rpm {u:.3f}" for r, u in zip(rb["rpms"], x["unbalance_ratio_max"]) if r > 0))
     L.append(f"sweep {d['timing_s']['sweep']:.1f} s, total {d['timing_s']['total']:.1f} s")
     return "\n".join(L)
 
@@ -586,6 +604,91 @@ def _margins_plot(path, d) -> str:
     return save_figure(fig, path)
 
 
+def cmd_sensitivity(args) -> Result:
+    import sys
+
+    from agb_controller import margins as M
+    from agb_plant_sim.params import load
+
+    cp = load("agb_controller:controller", args.overrides)
+    names = _controller_list(args.controllers)
+    speeds, at = _speeds(args.speeds), _speeds(args.at)
+    for nm, sp in (("--speeds", speeds), ("--at", at)):
+        if not len(sp) or sp.max() > 12000.0 + 1e-9:
+            raise UserError(f"{nm}: need at least one speed within 0..12000 rpm (the plant's grid)")
+
+    def prog(k, n, r):
+        if not (args.quiet or args.json):
+            print(f"  [{k}/{n}] {r:.0f} rpm", file=sys.stderr, flush=True)
+
+    t0 = time.perf_counter()
+    rows = M.speed_sweep(speeds, names, cp, margins=False, progress=prog)
+    freqs = np.geomspace(5.0, 600.0, 400)
+    laws = {m: M.controller_factory(m, cp) for m in names}
+    curves = []
+    for r in at:
+        pl = M.sampled_plant(float(r))
+        curves.append({"rpm": float(r), "freqs_hz": freqs,
+                       **{m: M.sensitivity_at(pl, laws[m](float(r)), freqs) for m in names}})
+    data = {"controllers": names, "rows": [
+        {"rpm": r["rpm"], **{m: {"unbalance_ratio_to_off": r[m]["unbalance_ratio_to_off"],
+                                 "sync_sensitivity": r[m]["sync_sensitivity"],
+                                 "zeta_min_pair1": r[m]["zeta_min_pair1"], "stable": r[m]["stable"]}
+                             for m in names}} for r in rows],
+            "curves": curves, "timing_s": time.perf_counter() - t0}
+    L = ["output sensitivity of the sampled loop with the valves at the running speed: 1X = steady unbalance "
+         "response / off (S in the unbalance's direction), |S| = sigma_max S(exp(i Omega Ts))",
+         f"{'rpm':>6} " + " ".join(f"{m + ' 1X / |S|':>24}" for m in names)]
+    for r in data["rows"]:
+        L.append(f"{r['rpm']:6.0f} " + " ".join(
+            f"{r[m]['unbalance_ratio_to_off']:12.3f} / {r[m]['sync_sensitivity']:9.3f}" for m in names))
+    for m in names:
+        past = [r for r in data["rows"] if r["rpm"] >= 8500.0]
+        if past:
+            w = max(past, key=lambda r: r[m]["unbalance_ratio_to_off"])
+            L.append(f"  {m:<13} largest 1X / off from 8,500 rpm on: {w[m]['unbalance_ratio_to_off']:.3f} "
+                     f"at {w['rpm']:.0f} rpm")
+    figs = [] if args.no_plot else [_sensitivity_plot(Path(args.out) / "sync_sensitivity.png", data)]
+    return Result(data, "\n".join(L), figs)
+
+
+def _sensitivity_plot(path, d) -> str:
+    from agb_tools.figures import _STYLE, _pyplot
+    plt = _pyplot()
+    fig, (a1, a2) = plt.subplots(2, 1, figsize=(9, 8))
+    rpm = [r["rpm"] for r in d["rows"]]
+    for m in d["controllers"]:
+        st = dict(_STYLE.get(m, {}))
+        a1.plot(rpm, [r[m]["unbalance_ratio_to_off"] for r in d["rows"]], label=f"{m}: 1X / off", **st)
+        st.pop("ls", None)
+        a1.plot(rpm, [r[m]["sync_sensitivity"] for r in d["rows"]], ls=":", lw=1.0,
+                label=f"{m}: sigma_max |S(i Omega)|", **st)
+    a1.axhline(1.0, color="0.2", lw=0.9)
+    a1.set_yscale("log")
+    a1.set_xlabel("rotor speed [rpm]")
+    a1.set_ylabel("at the running speed")
+    a1.set_title("Sensitivity at 1X: steady unbalance response / uncontrolled (solid), worst direction (dotted)",
+                 fontsize=9)
+    cmap = plt.get_cmap("viridis")
+    for k, c in enumerate(d["curves"]):
+        col = cmap(k / max(1, len(d["curves"]) - 1))
+        for m, ls in (("lqr", "--"), ("lqr_scheduled", "-")):
+            if m in c:
+                a2.plot(c["freqs_hz"], c[m], color=col, ls=ls, label=f"{m} at {c['rpm']:.0f} rpm")
+        a2.axvline(c["rpm"] / 60.0, color=col, lw=0.8, ls=":")
+    a2.axhline(1.0, color="0.2", lw=0.9)
+    a2.set_xscale("log")
+    a2.set_yscale("log")
+    a2.set_xlabel("frequency [Hz] (dotted: the 1X of each speed)")
+    a2.set_ylabel("sigma_max |S|")
+    a2.set_title("Output sensitivity against frequency, frozen speed", fontsize=9)
+    for ax in (a1, a2):
+        ax.grid(True, which="both", alpha=0.3)
+        ax.legend(fontsize=7)
+    fig.tight_layout()
+    return save_figure(fig, path)
+
+
 def cmd_schedule(args) -> Result:
     from agb_controller.scheduled_lqr import schedule_from_params
     from agb_plant_sim.params import ParamError, load
@@ -596,17 +699,23 @@ def cmd_schedule(args) -> Result:
     except (ValueError, ParamError) as exc:
         raise UserError(f"lqr_scheduled: {exc}") from None
     fine = np.linspace(float(sch.rpms[0]), float(sch.rpms[-1]), 241)
-    K = np.array([sch.matrices(r)["K"] for r in fine])
+    nr, nv, nw = sch.layout
+    K = np.array([sch.matrices(r)["K"][:, :nr] for r in fine])
     Kp = np.array([sch.K[i] for i in range(len(sch.rpms))])
     norms = sch.gain_norms(fine)
     data = {"design_speeds_rpm": sch.rpms, "rpm": fine, "K_norm": norms["K"], "Ki_norm": norms["Ki"],
-            "L_norm": norms["L"], "K_design_points": Kp, "Ki_design_points": sch.Ki, "L_design_points": sch.L,
-            "K_channel_norm": np.linalg.norm(K, axis=2)}
-    lines = ["gain-scheduled LQR (controller.yaml lqr_scheduled; the lqr section's design at each speed)",
-             f"{'rpm':>7} {'|K| ux':>10} {'|K| uy':>10} {'|Ki|':>9} {'|L|':>9}"]
+            "L_norm": norms["L"], "K_sync_norm": norms["K_sync"], "K_design_points": Kp,
+            "Ki_design_points": sch.Ki, "L_design_points": sch.L, "K_channel_norm": np.linalg.norm(K, axis=2),
+            "layout": {"rotor_states": nr, "valve_states": nv, "synchronous_filter_states": nw}}
+    lines = ["gain-scheduled LQR (controller.yaml lqr_scheduled: the lqr section's design at each speed"
+             + (f", with the valves ({nv} states)" if nv else "")
+             + (f", with the synchronous filter ({nw} states)" if nw else "") + ")",
+             f"{'rpm':>7} {'|K| ux':>10} {'|K| uy':>10} {'|Ki|':>9} {'|L|':>9} {'|K_1X|':>9}"
+             "   (|K|, |L| on the rotor's reduced states)"]
     for i, r in enumerate(sch.rpms):
-        lines.append(f"{r:7.0f} {np.linalg.norm(sch.K[i][0]):10.4g} {np.linalg.norm(sch.K[i][1]):10.4g} "
-                     f"{np.linalg.norm(sch.Ki[i]):9.4g} {np.linalg.norm(sch.L[i]):9.4g}")
+        lines.append(f"{r:7.0f} {np.linalg.norm(sch.K[i][0, :nr]):10.4g} {np.linalg.norm(sch.K[i][1, :nr]):10.4g} "
+                     f"{np.linalg.norm(sch.Ki[i]):9.4g} {np.linalg.norm(sch.L[i][:nr]):9.4g} "
+                     f"{np.linalg.norm(sch.K[i][:, nr + nv:]):9.4g}")
     k = norms["K"]
     lines.append(f"|K| varies {100 * (k.max() / k.min() - 1):.1f} % over {sch.rpms[0]:.0f}-{sch.rpms[-1]:.0f} rpm")
     figs = [] if args.no_plot else [schedule_figure(sch, Path(args.out) / "lqr_schedule.png")]
@@ -619,12 +728,16 @@ def schedule_figure(sch, path, speeds=None) -> str:
     from agb_tools.figures import _pyplot
     plt = _pyplot()
     fine = np.linspace(float(sch.rpms[0]), float(sch.rpms[-1]), 241)
+    nr, nv, nw = sch.layout
     K = np.array([sch.matrices(r)["K"] for r in fine])
     norms = sch.gain_norms(fine)
     fig, axes = plt.subplots(3, 1, figsize=(7.5, 8), sharex=True)
     for c, name in enumerate(("ux", "uy")):
-        axes[0].plot(fine, np.linalg.norm(K[:, c], axis=1), label=f"|K| row {name}")
-    axes[0].plot(sch.rpms, np.linalg.norm(sch.K, axis=2), "k.", ms=5)
+        axes[0].plot(fine, np.linalg.norm(K[:, c, :nr], axis=1), label=f"|K| row {name} (rotor states)")
+        if nw:
+            axes[0].plot(fine, np.linalg.norm(K[:, c, nr + nv:], axis=1), ls="--",
+                         label=f"|K| row {name} on the 1X filter")
+    axes[0].plot(sch.rpms, np.linalg.norm(sch.K[:, :, :nr], axis=2), "k.", ms=5)
     axes[0].set_ylabel("|K| per channel [V/m, V s/m]")
     for j in range(min(K.shape[2] // 2, 4)):
         axes[1].plot(fine, K[:, 0, j], label=f"K ux, eta{j + 1}")
