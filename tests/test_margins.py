@@ -107,8 +107,8 @@ def test_scheduled_lqr_is_stable_and_damped_between_design_points():
     250 rpm grid in the slow test), on the full sampled loop with the valves: first-pair
     damping ratio >= 0.2 over the whole range, and past the critical speeds the steady
     1X unbalance response not above the uncontrolled one. Measured (fitted rig, 250 rpm
-    grid): zeta1 0.27-0.42 (lowest 0.27 at 1,750 rpm); 1X / off from 8,500 rpm on
-    0.26-0.86 (largest at 12,000 rpm)."""
+    grid): zeta1 0.31-0.40 (lowest 0.31 at 9,000 rpm); 1X / off from 8,500 rpm on
+    0.30-0.95 (largest at 12,000 rpm)."""
     rows = _scheduled_rows(np.arange(500.0, 12000.0, 1000.0))
     growth = max(r["lqr_scheduled"]["growth_per_s"] for r in rows)
     zeta = min(r["lqr_scheduled"]["zeta_min_pair1"] for r in rows)
@@ -157,7 +157,7 @@ def table():
 def test_margins_table_across_speed_per_controller(table):
     """Must-show (issue 14), measured over 0-12,000 rpm every 1,000 rpm (fitted rig; disk
     margin to 1.2 kHz, worst channel): p 0.26-0.49, pid_retuned 0.90-0.95, lqr 0.72-0.86,
-    lqr_scheduled 0.54-0.91 (docs/notes/issue-14.md has the table); J4's PID
+    lqr_scheduled 0.74-1.02 (docs/notes/issue-14.md has the table); J4's PID
     diverges statically below ~9.5 krpm (README, controller.yaml: a real pole, +233 1/s at
     0 rpm with the valves) and has margin 0 there. The physical truths asserted: the
     stable controllers are stable at every speed with a positive margin; J4's PID's
@@ -188,7 +188,7 @@ def test_disk_margin_guarantees_simultaneous_gain_changes(table):
 
 
 def test_scheduled_first_pair_damping_at_the_table_speeds(table):
-    """Must-show (issue 14): first-pair damping ratio >= 0.2 (measured 0.36-0.42)."""
+    """Must-show (issue 14): first-pair damping ratio >= 0.2 (measured 0.36-0.40)."""
     assert min(r["lqr_scheduled"]["zeta_min_pair1"] for r in table) >= 0.2
 
 
@@ -204,9 +204,10 @@ def test_single_point_lqr_response_rises_above_off_past_10_krpm(table):
 def test_scheduled_lqr_response_after_the_critical_speeds_not_above_off(table):
     """Must-show (issue 14): the scheduled LQR's vibration after the critical speeds no
     longer rises above the uncontrolled level (steady 1X response, 10,000 and 12,000 rpm).
-    Measured: 0.57 / 0.86 (single-point LQR 1.15 / 1.30; J4's weights alone, scheduled,
+    Measured: 0.65 / 0.95 (single-point LQR 1.15 / 1.30; J4's weights alone, scheduled,
     1.11 / 1.35). By design (scheduled_lqr.py, controller.yaml lqr_scheduled): the valves in
-    the design model and a weight on the disc's forward 1X whirl at the running speed."""
+    the design model, a weight on the disc's forward 1X whirl at the running speed and a
+    larger integral weight."""
     for r in table[3:]:
         assert r["lqr_scheduled"]["unbalance_ratio_to_off"] <= 1.0, r["rpm"]
 
@@ -330,7 +331,7 @@ def test_runup_single_point_lqr_above_off_past_10_krpm(runups):
 def test_runup_scheduled_lqr_not_above_off_after_the_critical_speeds(runups):
     """Must-show (issue 14) on the run-up: after the critical speeds (9,000-12,000 rpm)
     the scheduled LQR's peak displacement is not above the uncontrolled one. Measured
-    (peak per 500 rpm, 9,000-12,000 rpm): lqr_scheduled 1.85/1.88/1.90/1.91/1.96/1.98 um vs
+    (peak per 500 rpm, 9,000-12,000 rpm): lqr_scheduled 2.12/2.14/2.14/2.14/2.18/2.20 um vs
     off 5.02/4.01/3.42/3.01/2.72/2.50 um (single-point LQR 3.85/3.86/3.82/3.70/3.52/3.30 um);
-    at the critical speeds (7,000-8,000 rpm) 1.64 um vs off 16.75 um."""
+    at the critical speeds (7,000-8,000 rpm) 1.89 um vs off 16.75 um."""
     assert np.all(_bins(runups["lqr_scheduled"]) <= _bins(runups["off"]))

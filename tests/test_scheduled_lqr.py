@@ -31,8 +31,9 @@ def test_grid_is_the_yaml_one_and_covers_the_speed_range(sched):
     assert sched.rpms[0] == 0.0 and sched.rpms[-1] == pp.float("fe_linear.max_rpm")
 
 
-#: the schedule without lqr_scheduled's additions (valves, synchronous weight): J4's design at each speed
-_PLAIN = ["lqr_scheduled.design_valves=false", "lqr_scheduled.synchronous_weight=0.0"]
+#: the schedule without lqr_scheduled's changes (valves, synchronous weight, integral weight): J4's design
+_PLAIN = ["lqr_scheduled.design_valves=false", "lqr_scheduled.synchronous_weight=0.0",
+          "lqr_scheduled.integral_weight=25.0"]   # J4's (lqr.r1)
 
 
 def test_each_design_point_is_the_single_point_design_at_that_speed():
@@ -59,24 +60,29 @@ def test_design_point_adds_the_valves_and_the_synchronous_filter(sched):
     states per channel, the 2-state forward-whirl filter at the design speed]: the valve
     block is margins.valve_state_space at the small-signal slope, run open loop (zero
     rows of L); the filter is driven by the measurement (its rows of L are I, its rows
-    of F are [C, 0, rho R(Omega Ts)] with zeta_w Omega = -ln(rho)/Ts)."""
+    of F are [C, 0, rho R(Omega Ts)] with rho = exp(-sigma_w Ts)), with unit gain for a
+    forward whirl at the 1X and a much smaller one for a backward whirl."""
     from agb_controller.margins import small_signal_slope, valve_state_space
     from agb_controller.scheduled_lqr import synchronous_filter
     assert sched.layout == (8, 4, 2)
     cp = load("controller")
-    zw = cp.float("lqr_scheduled.synchronous_damping")
+    sw = cp.float("lqr_scheduled.synchronous_bandwidth")
     Av = valve_state_space(small_signal_slope()[0])[0]
     for i, r in enumerate(sched.rpms):
         F, L, C = sched.F[i], sched.L[i], sched.C[i]
         np.testing.assert_array_equal(F[8:12, 8:12], np.kron(np.eye(2), Av))
         assert np.all(L[8:12] == 0.0) and np.array_equal(L[12:], np.eye(2))
-        Aw, b = synchronous_filter(r, 2e-4, zw)
+        Aw, b = synchronous_filter(r, 2e-4, sw)
         np.testing.assert_allclose(F[12:, 12:], Aw, rtol=1e-15)
         np.testing.assert_array_equal(F[12:, :8], C[:, :8])
         th = r * RPM * 2e-4
-        assert np.linalg.eigvals(Aw) == pytest.approx(np.exp(-zw * max(r * RPM, 2 * math.pi * 5.0) * 2e-4)
-                                                    * np.exp(np.array([1j, -1j]) * th), abs=1e-12)
-        assert abs(np.exp(1j * th) - Aw[0, 0] - 1j * Aw[1, 0]) == pytest.approx(b, rel=1e-12)   # unit gain at 1X
+        assert np.sort_complex(np.linalg.eigvals(Aw)) == pytest.approx(
+            np.sort_complex(math.exp(-sw * 2e-4) * np.exp(np.array([1j, -1j]) * th)), abs=1e-12)
+        # forward whirl X + iY = e^{i th k}: |r| = |b / (e^{i th} - rho e^{i th})| = 1
+        gain = lambda z: abs(b / (z - (Aw[0, 0] + 1j * Aw[1, 0])))     # noqa: E731
+        assert gain(np.exp(1j * th)) == pytest.approx(1.0, rel=1e-12)
+        if r >= 3000.0:                                                # backward whirl at the 1X: rejected
+            assert gain(np.exp(-1j * th)) < 0.6
 
 
 def test_synchronous_filter_estimate_is_the_filter_of_the_measurement(sched):
@@ -199,7 +205,9 @@ def test_disk_cache_gives_the_same_schedule(sched, tmp_path, monkeypatch):
     assert b.designs is None                                       # read from disk
     for k in ("F", "G", "C", "K", "Ki", "L"):
         np.testing.assert_array_equal(getattr(a, k), getattr(b, k))
-    np.testing.assert_array_equal(a.K[1], sched.matrices(8000.0)["K"])
+    # the same design point as in the full grid (its signs reached through another chain of
+    # alignments: K P solves the same Riccati equation, equal to round-off)
+    np.testing.assert_allclose(a.K[1], sched.matrices(8000.0)["K"], rtol=1e-5, atol=1e-6 * np.abs(a.K[1]).max())
 
 
 @pytest.mark.ros

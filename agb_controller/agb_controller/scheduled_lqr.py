@@ -9,9 +9,9 @@ Design points
     model, reduction and ZOH as the single-point LQR, the film coefficients
     at that speed) gets the design of :func:`design_point`: J4's weights,
     state unit and observer poles of the ``lqr`` section (R1, R2, the
-    observer of :func:`lqr.design_lqr`), and two additions (NOT in the thesis;
-    ``lqr_scheduled`` section, all 0 gives exactly the single-point design at
-    that speed):
+    observer of :func:`lqr.design_lqr`), and three changes (NOT in the thesis;
+    ``lqr_scheduled`` section; without them the design is exactly the
+    single-point design at that speed):
 
     * the piezo valves' small-signal dynamics in the design model
       (``design_valve_slope``; the local PD loop and the strain gauge's
@@ -22,14 +22,25 @@ Design points
     * a synchronous (1X) weight: a forward-whirl band filter at the design
       speed on the disc displacement, r+ = rho R(Omega Ts) r + (X, Y), with
       R a rotation (X + iY = e^{i Omega t} is the unbalance's forward whirl),
-      rho = exp(-zeta_w Omega Ts) (``synchronous_damping`` zeta_w: half-power
-      band +-zeta_w Omega), and the weight ``synchronous_weight`` (in R1's units)
+      rho = exp(-sigma_w Ts), and the weight ``synchronous_weight`` (in R1's units)
       on its output normalised to unit gain at Omega: the LQR cost then
       penalises the disc's 1X orbit at the running speed (frequency-shaped LQ,
       Gupta 1980; Anderson & Moore, Optimal Control, ch. 9), where J4's cost
       weighs the modes' displacements at every frequency alike. The filter is
       driven by the measured y (its rows of L are its input matrix, so its
-      estimate is the filter of the measurement).
+      estimate is the filter of the measurement). The filter's decay rate
+      sigma_w (``synchronous_bandwidth``) is the same at every speed: the 1X
+      estimate settles in the same time everywhere, the band is
+      +-sigma_w / 2 pi Hz wide (relative width sigma_w / Omega: narrow at top
+      speed, where a narrow band costs least margin elsewhere, and wide at low
+      speed, where the weighted filter's pole would otherwise sit lightly
+      damped on the integral-regulator pair);
+    * the integral weight (``integral_weight``, on both error integrals, in
+      place of R1's last two entries): the integral-regulator pair (35-60 Hz)
+      is where the film's softening and the valve law's gain act first (the
+      loop's negative stiffness approaches static divergence), and the 1X
+      weight's waterbed puts its amplification there; a larger integral weight
+      holds that band's margin over the calibration's uncertainty.
 
     Why (docs/notes/issue-14.md): the unbalance response relative to the
     uncontrolled rotor is the output sensitivity S(z) = (I - P(z) C(z))^-1 at
@@ -82,7 +93,7 @@ from agb_controller.lqr import LQRDesign, StateFeedbackController, design_lqr
 from agb_plant_sim.params import ParamError, Params, load
 
 __all__ = ["Schedule", "align", "design_schedule", "schedule_from_params", "design_point",
-           "synchronous_filter", "ScheduledStateFeedbackController", "flip_design_model", "SYNC_FLOOR_HZ"]
+           "synchronous_filter", "ScheduledStateFeedbackController", "flip_design_model"]
 
 RPM = math.pi / 30.0
 
@@ -180,45 +191,47 @@ class Schedule:
         return {k: np.asarray(v) for k, v in out.items()}
 
 
-#: [Hz] the synchronous filter's bandwidth is zeta_w x max(f_spin, this): at standstill (no unbalance force)
-#: the filter at 0 Hz would be an undamped integrator with zero weight; with the floor it is a low-pass of
-#: bandwidth zeta_w x 5 Hz (5 Hz: the bottom of margins.py's first-mode band)
-SYNC_FLOOR_HZ = 5.0
-
-
-def synchronous_filter(rpm: float, ts: float, damping: float) -> tuple[np.ndarray, np.ndarray]:
+def synchronous_filter(rpm: float, ts: float, bandwidth: float) -> tuple[np.ndarray, np.ndarray]:
     """(Aw, b) of the forward-whirl band filter r+ = Aw r + b (X, Y) at ``rpm``
-    (module doc): Aw = rho R(Omega Ts), b the scalar input gain (1 - rho) that
-    gives unit gain |r| = |X + iY| for a forward whirl at Omega."""
+    (module doc): Aw = rho R(Omega Ts), rho = exp(-bandwidth Ts) (``bandwidth``
+    sigma_w [1/s]: the filter's decay rate, half-power half-band sigma_w / 2 pi
+    [Hz] about the 1X), b the scalar input gain (1 - rho) that gives unit gain
+    |r| = |X + iY| for a forward whirl at Omega."""
     om = rpm * RPM
-    rho = math.exp(-damping * max(om, 2 * math.pi * SYNC_FLOOR_HZ) * ts)
+    rho = math.exp(-bandwidth * ts)
     c, s = math.cos(om * ts), math.sin(om * ts)
     return rho * np.array([[c, -s], [s, c]]), 1.0 - rho
 
 
 def design_point(dm: DesignModel, R1, R2, observer_poles, state_unit: float, observer_speed: float,
-                 valve_slope: float = 0.0, sync_weight: float = 0.0, sync_damping: float = 0.2,
+                 valve_slope: float = 0.0, sync_weight: float = 0.0, sync_bandwidth: float = 188.0,
+                 integral_weight: float | None = None,
                  valve_params: Params | None = None) -> LQRDesign:
     """One design point (module doc): :func:`lqr.design_lqr` on ``dm`` (its
     observer gain L and, without the additions, the whole design), then with
     ``valve_slope`` > 0 the valves and with ``sync_weight`` > 0 the synchronous
     filter appended to the model (states [x_r, valves (2 per channel), r,
     integrals]) and the regulator designed again on it with Q = diag(R1 on
-    x_r, 0 on the valves, sync_weight x gain normalisation on r, R1's integral
-    weights) / state_unit^2. Returns an :class:`lqr.LQRDesign` whose ``dm.F``,
+    x_r, 0 on the valves, sync_weight x gain normalisation on r, R1's integral weights or ``integral_weight`` on both
+    integrals) / state_unit^2. Returns an :class:`lqr.LQRDesign` whose ``dm.F``,
     ``dm.G``, ``dm.Cr`` are the augmented compensator model (``dm.Ar`` ...
     stay the reduced rotor model's)."""
     import control
 
     from agb_controller.lqr import augmented
 
+    n = dm.F.shape[0]
+    if integral_weight is not None:
+        R1 = np.asarray(R1, float)
+        if R1.ndim != 1:
+            raise ValueError("lqr_scheduled's additions need R1 as a diagonal (list)")
+        R1 = np.concatenate([R1[:n], np.full(len(R1) - n, float(integral_weight))])
     d0 = design_lqr(dm, R1, R2, observer_poles, state_unit=state_unit, observer_speed=observer_speed)
     if valve_slope <= 0 and sync_weight <= 0:
         return d0
     R1 = np.asarray(R1, float)
     if R1.ndim != 1:
         raise ValueError("lqr_scheduled's additions need R1 as a diagonal (list)")
-    n = dm.F.shape[0]
     F, G, C, L = dm.F, dm.G, dm.Cr, d0.L
     q = list(R1[:n])
     if valve_slope > 0:
@@ -232,9 +245,9 @@ def design_point(dm: DesignModel, R1, R2, observer_poles, state_unit: float, obs
         L = np.vstack([L, np.zeros((4, 2))])
         q += [0.0] * 4
     if sync_weight > 0:
-        if not sync_damping > 0:
-            raise ValueError(f"synchronous_damping must be > 0, got {sync_damping}")
-        Aw, b = synchronous_filter(dm.rpm, dm.ts, sync_damping)
+        if not sync_bandwidth > 0:
+            raise ValueError(f"synchronous_bandwidth must be > 0, got {sync_bandwidth}")
+        Aw, b = synchronous_filter(dm.rpm, dm.ts, sync_bandwidth)
         m = F.shape[0]
         # the filter's state is kept unscaled (input gain 1, so its rows of F and L do not change with
         # speed and interpolate exactly); the gain normalisation b goes into its weight
@@ -367,7 +380,9 @@ def schedule_from_params(p: Params | None = None) -> Schedule:
                 observer_speed=s.float("observer_speed", 1.0, positive=True),
                 valve_slope=_design_valve_slope(p, sch),
                 sync_weight=sch.float("synchronous_weight", 0.0, nonnegative=True),
-                sync_damping=sch.float("synchronous_damping", 0.2, positive=True))
+                sync_bandwidth=sch.float("synchronous_bandwidth", 188.0, positive=True),
+                integral_weight=(sch.float("integral_weight", nonnegative=True)
+                                 if sch.get_any("integral_weight", None) is not None else None))
         except ValueError as exc:
             raise ParamError(p.source, "lqr_scheduled.speeds_rpm", str(exc)) from None
         _store(key, _SCHEDULES[key])

@@ -120,17 +120,30 @@ lqr_scheduled:
   # [R1 units, on states in state_unit] NOT in the thesis. Weight of the disc's synchronous (1X) forward
   # whirl at the design speed (scheduled_lqr.py: a forward-whirl band filter at Omega, unit gain there).
   # Why: with J4's cost alone the steady 1X response after the critical speeds rises above the
-  # uncontrolled rotor (|S(i Omega)| > 1: 1.11-1.35 x at 10-12 krpm), the issue's must-show. The weight's
-  # scale is J4's: x 1, 2, 5 of J4's first-mode displacement weight (3900) on the nominal calibrated linear
-  # loop with the valves give 1X / off at 12,000 rpm 1.13 / 1.02 / 0.86 (the worst speed past the
-  # criticals), smallest disk margin at the speeds checked 0.65 / 0.59 / 0.54; 5 x (the smallest of the
-  # 1-2-5 steps with |S(i Omega)| < 1 after the critical speeds, with ~15 % to spare) is chosen. The cost:
-  # the amplification moves below the critical speeds' band at that speed (20-80 Hz at 12 krpm, where the
-  # unbalance does not excite it) and the disk margins drop from 0.73-0.81 to 0.54-0.91 (250 rpm grid;
-  # +-4.7 dB / 30 deg at the worst, 11,000 rpm).
+  # uncontrolled rotor (|S(i Omega)| > 1: 1.11-1.35 x at 10-12 krpm), the issue's must-show. The scale
+  # is J4's: 5 x J4's first-mode displacement weight (3900): the 1-2-5 steps x 1 / 2 / 5 give 1X / off at
+  # 12,000 rpm, the worst speed past the criticals, 1.30 / 1.16 / 0.95 (with the bandwidth and integral
+  # weight below); x 5 is the smallest step below 1. The settings together were chosen on the nominal
+  # calibrated linear loop with the valves AND its uncertainty box at 12,000 rpm (docs/notes/issue-14.md
+  # "Session 2026-12-18 (2)", the trade-off table): the stronger 1X designs measured lose the
+  # low-frequency margin where the film is softer and the valve law steeper (first candidate, 5 x with
+  # J4's integral weight and a +-20 % band: 0.86 x off at 12 krpm but unstable in 11 % of the box's
+  # corners).
   synchronous_weight: 19500.0
-  # [-] NOT in the thesis. Band of the synchronous filter: pole damping zeta_w, half-power band
-  # +-zeta_w Omega (+-20 %: wider than the 1,000 rpm grid step above 5,000 rpm, so the weight covers the
-  # speed between design points; and the filter's own pole is damped at least as the must-show's
-  # first-pair floor 0.2, so it does not ring in the disc response)
-  synchronous_damping: 0.2
+  # [1/s] NOT in the thesis. Decay rate sigma_w of the synchronous filter (pole radius exp(-sigma_w Ts)),
+  # the same at every speed: the 1X estimate settles in 1/sigma_w = 5.3 ms everywhere (the run-up's
+  # 4,000 rpm/s moves the 1X by 0.35 Hz in that time) and the band is +-sigma_w / 2 pi = +-30 Hz about
+  # the 1X. 188 1/s = 0.15 x the top speed's 1,257 rad/s, i.e. a relative band (pole damping) of 0.15 at
+  # 12,000 rpm, 0.18 at 10,000, 0.6 at 3,000 rpm. Why this shape: narrower bands cost less margin elsewhere
+  # (the waterbed's area), and at top speed the filter's pole (damped by the loop to ~2 x its own) is
+  # past the first band; at low speed a narrow band's pole sits lightly damped on the integral-regulator
+  # pair (45-60 Hz): measured with a relative band fixed at 0.15 at all speeds, first-pair damping 0.19 at
+  # 2,750-3,000 rpm (a weight switched on at 4,000 or 5,000 rpm, or falling as Omega^2, gives 0.18-0.20
+  # between design points); relative 0.05 / 0.1 at 9,000-10,000 rpm give 0.10 / 0.19-0.23.
+  synchronous_bandwidth: 188.0
+  # [R1 units] NOT in the thesis: both error-integral weights of the scheduled design (J4's R1: 25, 25,
+  # section lqr). 4 x J4's: at 12,000 rpm with a 20 % softer film and a steeper valve law (one Monte Carlo
+  # sample of the box) J4's 25 leaves the integral-regulator pair (45-60 Hz) at zeta 0.14; 100 gives 0.22
+  # (disk margin 0.17 -> 0.38) and the nominal disk margin 0.57 -> 0.76; 250 puts 1X / off above 1 again
+  # (1.08 at 12 krpm) and, with a +-15 % band, destabilises the loop at the steepest stack slope (674 Hz).
+  integral_weight: 100.0
