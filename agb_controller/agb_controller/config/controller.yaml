@@ -109,7 +109,7 @@ lqr_scheduled:
   # modal coordinates, clamped outside the grid.
   # Grid: the plant's speed range 0-12,000 rpm (plant.yaml fe_linear.max_rpm, the rig's top speed),
   # 1,000 rpm apart (chosen: the gains change smoothly with speed on the calibrated rig; the closed loop
-  # with the valves is checked at every 250 rpm, tests/test_margins.py).
+  # with the valves is checked at every 250 rpm, tests/agb_controller/test_margins.py).
   speeds_rpm: [0.0, 1000.0, 2000.0, 3000.0, 4000.0, 5000.0, 6000.0, 7000.0, 8000.0, 9000.0, 10000.0, 11000.0, 12000.0]   # [rpm] {[0, inf): speeds} the grid above
   # [-] NOT in the thesis (J4 and thesis sec. 3.2 neglect the piezo dynamics). The valves' small-signal
   # dynamics (local PD loop + strain gauge's one-sample delay, margins.valve_state_space, at the stack's

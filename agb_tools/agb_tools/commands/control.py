@@ -474,7 +474,7 @@ def cmd_margins(args) -> Result:
     import sys
 
     from agb_controller import margins as M
-    from agb_plant_sim.params import load
+    from agb_common.params import load
 
     cp = load("agb_controller:controller", args.overrides)
     names = _controller_list(args.controllers)
@@ -608,7 +608,7 @@ def cmd_sensitivity(args) -> Result:
     import sys
 
     from agb_controller import margins as M
-    from agb_plant_sim.params import load
+    from agb_common.params import load
 
     cp = load("agb_controller:controller", args.overrides)
     names = _controller_list(args.controllers)
@@ -691,7 +691,7 @@ def _sensitivity_plot(path, d) -> str:
 
 def cmd_schedule(args) -> Result:
     from agb_controller.scheduled_lqr import schedule_from_params
-    from agb_plant_sim.params import ParamError, load
+    from agb_common.params import ParamError, load
 
     cp = load("agb_controller:controller", args.overrides)
     try:
