@@ -223,3 +223,30 @@ def test_plant_runs_on_the_fallback_in_a_fresh_process(tmp_path):
                        timeout=300)
     assert r.returncode == 0, r.stderr
     assert r.stdout.split() == ["False", "False", "True"]
+
+
+def test_zoh_operators_come_from_the_disk_cache_bit_identical(fe_linear, tmp_path, monkeypatch):
+    """A fresh process's plant reads the 25 grid models' ZOH from the disk cache (keyed on
+    the exact continuous matrices and dt): the same operator, without one expm; an
+    unreadable file is recomputed."""
+    from agb_plant_sim import fe_plant
+    from agb_plant_sim.bearing import table
+    monkeypatch.setattr(table, "cache_dir", lambda params=None: tmp_path)
+    p = load("plant", ["model=fe_linear"])
+    dt = p.float("step.dt")
+    monkeypatch.setattr(fe_plant, "_OPERATORS", {})           # as in a new process
+    first = fe_plant.FELinearPlant(p, dt)
+    files = list(tmp_path.glob("fe_linear_zoh_*.npz"))
+    assert len(files) == 1 and np.array_equal(first.core.S, fe_linear.core.S)
+
+    def no_expm(*a, **k):
+        raise AssertionError("recomputed")
+    with monkeypatch.context() as m:
+        m.setattr(fe_plant, "_OPERATORS", {})
+        m.setattr(fe_plant, "zoh", no_expm)
+        cached = fe_plant.FELinearPlant(p, dt)
+    assert np.array_equal(cached.core.S, fe_linear.core.S)
+    files[0].write_bytes(b"not an npz")
+    monkeypatch.setattr(fe_plant, "_OPERATORS", {})
+    again = fe_plant.FELinearPlant(p, dt)
+    assert np.array_equal(again.core.S, fe_linear.core.S)

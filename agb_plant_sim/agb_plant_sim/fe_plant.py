@@ -49,6 +49,41 @@ _RIGS: dict[str, LinearisedRig] = {}
 _OPERATORS: dict[str, tuple] = {}          # discretised operators per rig, dt and model (see _operators)
 
 
+def _zoh_cache_path(As, E, dt: float, bearing_params: Params):
+    """Disk-cache file of the ZOH operators of these exact continuous models (A per grid
+    speed, E, dt; numpy/scipy versions), in the bearing tables' folder, or None when it
+    cannot be created. A cached S is what the 25 expm gave for these inputs: bit-identical."""
+    import hashlib
+
+    import scipy
+
+    from agb_plant_sim.bearing.table import cache_dir
+    h = hashlib.sha256(f"fe-linear-zoh-1|{np.__version__}|{scipy.__version__}|{float(dt)!r}".encode())
+    for a in (*As, E):
+        a = np.ascontiguousarray(a, dtype=float)
+        h.update(repr(a.shape).encode())
+        h.update(a.tobytes())
+    d = cache_dir(bearing_params)
+    try:
+        d.mkdir(parents=True, exist_ok=True)
+    except OSError:
+        return None
+    return d / f"fe_linear_zoh_{h.hexdigest()[:20]}.npz"
+
+
+def _save_npz(path, **arrays) -> None:
+    """Write an npz atomically (a temp file renamed); a read-only folder is skipped."""
+    import os
+    import tempfile
+    try:
+        fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".npz")
+        with os.fdopen(fd, "wb") as f:
+            np.savez(f, **arrays)
+        os.replace(tmp, path)
+    except OSError:
+        pass
+
+
 def _rig_key(p: Params) -> str:
     from agb_plant_sim.calibration import calibration_digest
     return p.section("fe_linear").digest() + calibration_digest()
@@ -88,6 +123,7 @@ class FELinearPlant:
         self.model, self.table, self.speeds_rpm = rig.model, rig.table, rig.speeds_rpm
         self._grid = [float(v) for v in self.speeds_rpm]
         self.weight_share = rig.weight_share
+        self.bearing_params = rig.bearing_params
         self.bias = rig.bearing_params.float("actuation.bias_voltage")
         self.clearance = rig.bearing_params.float("bearing.clearance", positive=True)
         self.K = self.table.K[0, 0, 0]                 # (ns, 2, 2)
@@ -118,7 +154,8 @@ class FELinearPlant:
 
     def _operators(self, build):
         """``build()`` memoised in-process per rig, dt and model class (the exact ZOH of
-        25 grid models is most of a plant's set-up; a run-up builds a plant per mode)."""
+        25 grid models is most of a plant's set-up; a run-up builds a plant per mode;
+        fe_linear's also on disk, :func:`_zoh_cache_path`, for the next process)."""
         key = f"{type(self).__name__}|{self._rig_key}"
         if key not in _OPERATORS:
             ops = build()
@@ -134,9 +171,21 @@ class FELinearPlant:
         grid speed on x = [z, f_journal, f_disc] (``scheduled_step``; ``Ad``, ``Ed`` are
         views of it). ``fe_reduced`` overrides this."""
         def build():
+            As = self.state_matrices()
+            path = _zoh_cache_path(As, E, dt, self.bearing_params)
+            if path is not None and path.is_file():
+                try:
+                    with np.load(path) as f:
+                        S = f["S"]
+                    if S.shape == (len(As), self.n, self.n + E.shape[1]):
+                        return (S,)
+                except (OSError, ValueError, KeyError):
+                    pass                                  # unreadable: recompute and rewrite
             S = np.empty((len(self.speeds_rpm), self.n, self.n + E.shape[1]))
-            for i, A in enumerate(self.state_matrices()):
+            for i, A in enumerate(As):
                 S[i, :, :self.n], S[i, :, self.n:] = zoh(A, E, dt)
+            if path is not None:
+                _save_npz(path, S=S)
             return (S,)
         (S,) = self._operators(build)
         self.Ad, self.Ed = S[:, :, :self.n], S[:, :, self.n:]
