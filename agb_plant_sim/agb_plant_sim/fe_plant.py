@@ -22,12 +22,17 @@ from __future__ import annotations
 import bisect
 import math
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from agb_common.discretize import zoh
 from agb_common.params import Params, load
 from agb_plant_sim.scheduled_step import ScheduledStep
+
+if TYPE_CHECKING:
+    from agb_plant_sim.bearing.table import CoefficientTable
+    from agb_plant_sim.rotor.assembly import RotorModel
 
 __all__ = ["FELinearPlant", "LinearisedRig", "linearised_rig"]
 
@@ -37,12 +42,12 @@ class LinearisedRig:
     """The rotor model and the MRE bearing tabulated over the speed grid, as
     ``plant.yaml``'s ``fe_linear`` section defines them (one place, shared by
     the plant and the controller design model)."""
-    model: object              # rotor.assembly.RotorModel
+    model: RotorModel
     rotor_params: Params
     bearing_params: Params
     speeds_rpm: np.ndarray
     weight_share: float        # [N] vertical load on the gas film
-    table: object              # bearing.table.CoefficientTable (one pressure, bias, layout)
+    table: CoefficientTable    # one pressure, bias, layout
 
 
 _RIGS: dict[str, LinearisedRig] = {}

@@ -17,6 +17,8 @@ journal position and the dynamic film force are formed from them exactly as
 """
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 
 from agb_plant_sim.fe_plant import FELinearPlant
@@ -143,13 +145,13 @@ def reduction_error(p: Params, cutoffs_hz, freqs_hz=None, speed_index=None, prog
     unb_full = np.array([C[:2] @ np.linalg.solve(1j * w * eye - As[i], E @ fu) for i, w in enumerate(W)])
     groups = {"disc": slice(0, 2), "journal": slice(2, 4), "journal_velocity": slice(4, 6)}
     inputs = {"journal_force": slice(0, 2), "disc_force": slice(2, 4)}
-    out = {"freqs_hz": f, "speeds_rpm": sp, "dt": dt, "cutoffs": []}
+    out: dict[str, Any] = {"freqs_hz": f, "speeds_rpm": sp, "dt": dt, "cutoffs": []}
     for fc in cutoffs_hz:
         mm = reduce_modal(As, E, C, sp, fc)
         row = {"cutoff_hz": float(fc), "states": mm.r, "full_states": 2 * n, "frf": {}, "frf_stepped": {}}
         for key, H, Hr in (("frf", full_c, lambda i: mm.frf(i, f)),
                            ("frf_stepped", full_d, lambda i: mm.dfrf(i, f, dt))):
-            errs = {}
+            errs: dict[str, float] = {}
             for i in idx:
                 Hi, Hri = H[i], Hr(i)
                 for go, so in groups.items():
