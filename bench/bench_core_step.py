@@ -139,7 +139,7 @@ def numba_fixed_cost() -> dict:
 
 def main() -> None:
     from agb_common import jit
-    from agb_plant_sim.params import load
+    from agb_common.params import load
     from agb_plant_sim.piezo_valve import build_valves
     from agb_plant_sim.plant import valve_params
     from agb_plant_sim.scheduled_step import ScheduledStep

@@ -81,7 +81,7 @@ disables it) :class:`FourValves` with static stacks runs one command (pairing, l
 PD, hysteresis, the published state) as one compiled call instead of about forty
 numpy operations; the same arithmetic per stack, the play operators' weighted sum
 in index order (the numpy path's BLAS product may group it otherwise): equal to the
-numpy path to 1e-12 (``tests/test_piezo_valve.py``). The numpy path is the fallback.
+numpy path to 1e-12 (``tests/agb_plant_sim/test_piezo_valve.py``). The numpy path is the fallback.
 """
 from __future__ import annotations
 
@@ -136,7 +136,7 @@ class ValveParams:
 
     @classmethod
     def from_params(cls, p: Params) -> ValveParams:
-        """Build from an :class:`agb_plant_sim.params.Params` of ``valve.yaml``."""
+        """Build from an :class:`agb_common.params.Params` of ``valve.yaml``."""
         travel = p.float("piezo.travel", positive=True)
         u_max = p.float("piezo.u_max", positive=True)
         v = cls(
@@ -581,7 +581,7 @@ class IdealValves(_ValveBank):
 
 
 def build_valves(p: Params, steps_per_command: int | None = None) -> FourValves | IdealValves:
-    """The valve model named by ``kind`` in ``valve.yaml`` (:class:`agb_plant_sim.params.Params`):
+    """The valve model named by ``kind`` in ``valve.yaml`` (:class:`agb_common.params.Params`):
     ``piezo`` (:class:`FourValves`) or ``ideal`` (:class:`IdealValves`)."""
     if p.str("kind", choices=("piezo", "ideal")) == "ideal":
         return IdealValves(ValveParams.from_params(p))
