@@ -103,13 +103,48 @@ lqr_scheduled:
   # Gain-scheduled LQR over the measured speed (issue 14, agb_controller/scheduled_lqr.py). NOT in the
   # thesis: J4 designs once at 8,000 rpm and names the film's speed dependence as a main model error.
   # At each speed below the design of section `lqr` (same design model, J4's R1/R2, state_unit,
-  # observer poles and observer_speed; only the design speed changes); the compensator (F, G, C, K, Ki,
-  # L) is interpolated linearly in speed in sign-aligned modal coordinates, clamped outside the grid.
+  # observer poles and observer_speed) with the design speed changed and three changes (design_valves,
+  # synchronous_weight/bandwidth, integral_weight; false / 0 / 25 give exactly section `lqr`'s design at
+  # each speed); the compensator (F, G, C, K, Ki, L) is interpolated linearly in speed in sign-aligned
+  # modal coordinates, clamped outside the grid.
   # Grid: the plant's speed range 0-12,000 rpm (plant.yaml fe_linear.max_rpm, the rig's top speed),
-  # 1,000 rpm apart (chosen: the gains change smoothly with speed on the calibrated rig: |K| 0.696e6 at
-  # 0 rpm ... 0.732e6 at 12,000 rpm, per channel ux +24 %, uy -10 %; first modes 117/125 -> 118/129 Hz;
-  # the closed loop with the valves is checked at every 250 rpm, tests/agb_controller/test_margins.py: stable, first-pair
-  # damping 0.30-0.33). Measured (docs/notes/issue-14.md): it does NOT bring the 1X response past 10 krpm
-  # below the uncontrolled one (1.11-1.35 x off, single-point 1.15-1.30 x): the cause is J4's integral
-  # weights, not the design speed.
+  # 1,000 rpm apart (chosen: the gains change smoothly with speed on the calibrated rig; the closed loop
+  # with the valves is checked at every 250 rpm, tests/agb_controller/test_margins.py).
   speeds_rpm: [0.0, 1000.0, 2000.0, 3000.0, 4000.0, 5000.0, 6000.0, 7000.0, 8000.0, 9000.0, 10000.0, 11000.0, 12000.0]   # [rpm] {[0, inf): speeds} the grid above
+  # [-] NOT in the thesis (J4 and thesis sec. 3.2 neglect the piezo dynamics). The valves' small-signal
+  # dynamics (local PD loop + strain gauge's one-sample delay, margins.valve_state_space, at the stack's
+  # slope after a reversal, 0.605 V/V: micron orbits are minor loops) in the design model, as the plant
+  # has them: 4 states run open loop in the observer. Measured (docs/notes/issue-14.md, one design point
+  # at 10,000 rpm, J4's weights): first-pair damping 0.31 -> 0.41, 1X response / off 1.17 -> 1.08.
+  design_valves: true
+  # [-] {[0, inf): a diagonal entry of a positive semi-definite Q, R1's units} NOT in the thesis.
+  # Weight of the disc's synchronous (1X) forward whirl at the design speed (0: none) (scheduled_lqr.py: a forward-whirl band filter at Omega, unit gain there).
+  # Why: with J4's cost alone the steady 1X response after the critical speeds rises above the
+  # uncontrolled rotor (|S(i Omega)| > 1: 1.11-1.35 x at 10-12 krpm), the issue's must-show. The scale
+  # is J4's: 5 x J4's first-mode displacement weight (3900): the 1-2-5 steps x 1 / 2 / 5 give 1X / off at
+  # 12,000 rpm, the worst speed past the criticals, 1.30 / 1.16 / 0.95 (with the bandwidth and integral
+  # weight below); x 5 is the smallest step below 1. The settings together were chosen on the nominal
+  # calibrated linear loop with the valves AND its uncertainty box at 12,000 rpm (docs/notes/issue-14.md
+  # "Session 2026-12-18 (2)", the trade-off table): the stronger 1X designs measured lose the
+  # low-frequency margin where the film is softer and the valve law steeper (first candidate, 5 x with
+  # J4's integral weight and a +-20 % band: 0.86 x off at 12 krpm but unstable in 11 % of the box's
+  # corners).
+  synchronous_weight: 19500.0
+  # [1/s] {(0, inf): a decay rate} NOT in the thesis. Decay rate sigma_w of the synchronous filter (pole radius exp(-sigma_w Ts)),
+  # the same at every speed: the 1X estimate settles in 1/sigma_w = 5.3 ms everywhere (the run-up's
+  # 4,000 rpm/s moves the 1X by 0.35 Hz in that time) and the band is +-sigma_w / 2 pi = +-30 Hz about
+  # the 1X. 188 1/s = 0.15 x the top speed's 1,257 rad/s, i.e. a relative band (pole damping) of 0.15 at
+  # 12,000 rpm, 0.18 at 10,000, 0.6 at 3,000 rpm. Why this shape: narrower bands cost less margin elsewhere
+  # (the waterbed's area), and at top speed the filter's pole (damped by the loop to ~2 x its own) is
+  # past the first band; at low speed a narrow band's pole sits lightly damped on the integral-regulator
+  # pair (45-60 Hz): measured with a relative band fixed at 0.15 at all speeds, first-pair damping 0.19 at
+  # 2,750-3,000 rpm (a weight switched on at 4,000 or 5,000 rpm, or falling as Omega^2, gives 0.18-0.20
+  # between design points); relative 0.05 / 0.1 at 9,000-10,000 rpm give 0.10 / 0.19-0.23.
+  synchronous_bandwidth: 188.0
+  # [-] {[0, inf): a diagonal entry of a positive semi-definite Q, R1's units} NOT in the thesis: both
+  # error-integral weights of the scheduled design (J4's R1: 25, 25,
+  # section lqr). 4 x J4's: at 12,000 rpm with a 20 % softer film and a steeper valve law (one Monte Carlo
+  # sample of the box) J4's 25 leaves the integral-regulator pair (45-60 Hz) at zeta 0.14; 100 gives 0.22
+  # (disk margin 0.17 -> 0.38) and the nominal disk margin 0.57 -> 0.76; 250 puts 1X / off above 1 again
+  # (1.08 at 12 krpm) and, with a +-15 % band, destabilises the loop at the steepest stack slope (674 Hz).
+  integral_weight: 100.0

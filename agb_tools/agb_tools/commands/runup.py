@@ -42,6 +42,8 @@ def register(sub, common):
                    help="run the modes' run-ups in N worker processes at once (auto: one per core); each "
                         "worker's nodes discover nobody outside it (ROS_AUTOMATIC_DISCOVERY_RANGE=OFF), so "
                         "not with --network or --live; default 1 (in this process)")
+    p.add_argument("--no-health-topics", dest="record_health", action="store_false",
+                   help="do not record ROS's /parameter_events and /diagnostics in the bags (recorded by default)")
     p.add_argument("--quiet", action="store_true", help="no progress lines")
     p.set_defaults(func=run)
 
@@ -139,7 +141,8 @@ def _one_mode(job: dict, mode: str) -> dict:
                                 controller_overrides=args.controller_overrides, namespace=ns,
                                 network=args.network, authenticate=args.authenticate,
                                 live_port=args.live_port if args.live else None,
-                                live_wait=args.live_wait, on_contact=args.on_contact),
+                                live_wait=args.live_wait, on_contact=args.on_contact,
+                                record_health=args.record_health),
                     progress=None if args.quiet or args.json else print_progress)
     # post-run analysis streamed over the bag (bounded memory; `agb analyze --bag` is the same)
     an = analyze_runup(bag, namespace=ns, wf_window=0.1)
