@@ -25,10 +25,13 @@ from agb_tools.bag import BagReader
 HERE = Path(__file__).resolve().parent
 N = 20                     # forgeries of each kind
 
-#: a short PID run-up: about 1.3 s of simulated time (6,500 steps). The plant waits up to
+#: a short PID run-up: about 4.1 s of simulated time (20,500 steps): long enough for the intruder
+#: process to forge, find the services and call them while the plant steps, also with the raw-CDR
+#: loop of issue 10 on a quiet machine (with dwell 0.2 s the run was over before the intruder found
+#: the services). The plant waits up to
 #: 60 s of wall time for each step's input, so a machine stalled by other load cannot put it
 #: into its degraded mode (which would change the trajectory) in one run and not the other.
-PROFILE = dict(mode="pid", start_rpm=1000.0, end_rpm=3000.0, rate_rpm_s=4000.0, dwell=0.2, hold=0.05,
+PROFILE = dict(mode="pid", start_rpm=1000.0, end_rpm=3000.0, rate_rpm_s=4000.0, dwell=3.0, hold=0.05,
                command_timeout=60.0)
 LOOP_TOPICS = ("displacement", "speed", "valve_command", "valve_state", "bearing_state")
 #: fields that count the rejected messages (they must differ by exactly those)
