@@ -31,6 +31,8 @@ import struct
 from collections.abc import Callable, Sequence
 from typing import Any
 
+from agb_common.loop_auth import HOT
+
 #: bytes as rclpy hands them over (raw subscriptions) or the codec makes them
 Raw = bytes | bytearray | memoryview
 
@@ -47,19 +49,7 @@ _U32 = struct.Struct("<I")
 #: little-endian, 8-aligned start; ``x`` = padding), and the field names (``name*n``:
 #: an array of n). The same layouts as agb_common's loop authentication packs
 #: (loop_auth.HOT) plus SpeedCommand (no step).
-LAYOUTS: dict[str, tuple[str, tuple[str, ...]]] = {
-    "DiscDisplacement": ("Qdd", ("step", "x", "y")),
-    "RotorSpeed": ("Qdd", ("step", "omega", "angle")),
-    "ValveCommand": ("Qdd", ("step", "ux", "uy")),
-    "ImpactForce": ("Qdd", ("step", "fx", "fy")),
-    "SpeedCommand": ("dd", ("omega", "acceleration")),
-    "ValveState": ("Q24d4?3I", ("step", "position*4", "gap*4", "voltage*4", "command*4",
-                                "effective_voltage*4", "pd_filter_state*4", "saturated*4",
-                                "rejected_commands", "stale_commands", "foreign_messages")),
-    "BearingState": ("Q5d??6x3dQ", ("step", "ex", "ey", "fx", "fy", "eccentricity_ratio", "touchdown",
-                                    "contact", "contact_force", "friction_force", "contact_force_peak",
-                                    "contact_events")),
-}
+LAYOUTS: dict[str, tuple[str, tuple[str, ...]]] = {**HOT, "SpeedCommand": ("dd", ("omega", "acceleration"))}
 
 
 _ROS_TYPE = {"Q": "uint64", "I": "uint32", "d": "float64", "?": "bool"}

@@ -39,6 +39,15 @@ _TAG = re.compile(r"^\[(?P<unit>[^\[\]]+)\]\s*(?:\{(?P<range>[^{}]*)\})?\s*(?P<t
 _RANGE = re.compile(r"^(?P<open>[\[(])\s*(?P<lo>[^,\s]+)\s*,\s*(?P<hi>[^\])\s]+)\s*(?P<close>[\])])\s*:\s*(?P<why>\S.*)$")
 
 
+def interval_text(lo: float | None, hi: float | None, lo_open: bool, hi_open: bool) -> str:
+    """A range as written, e.g. ``(0, 60]`` (a missing bound is an open infinity); '' without bounds."""
+    if lo is None and hi is None:
+        return ""
+    a = "-inf" if lo is None else f"{lo:g}"
+    b = "inf" if hi is None else f"{hi:g}"
+    return f"{'(' if lo_open or lo is None else '['}{a}, {b}{')' if hi_open or hi is None else ']'}"
+
+
 @dataclass(frozen=True)
 class Meta:
     """Unit, range and provenance text of one value (``lo``/``hi`` None: no bound)."""
@@ -53,11 +62,7 @@ class Meta:
     @property
     def interval(self) -> str:
         """The range as written, e.g. ``(0, inf)``; '' without one."""
-        if self.lo is None and self.hi is None:
-            return ""
-        lo = "-inf" if self.lo is None else f"{self.lo:g}"
-        hi = "inf" if self.hi is None else f"{self.hi:g}"
-        return f"{'(' if self.lo_open or self.lo is None else '['}{lo}, {hi}{')' if self.hi_open or self.hi is None else ']'}"
+        return interval_text(self.lo, self.hi, self.lo_open, self.hi_open)
 
 
 def _bound(text: str, where: str) -> float | None:

@@ -32,7 +32,7 @@ import rclpy  # noqa: E402
 from builtin_interfaces.msg import Time  # noqa: E402
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor  # noqa: E402
 
-from agb_common.param_meta import file_meta  # noqa: E402
+from agb_common.param_meta import file_meta, interval_text  # noqa: E402
 from agb_common.params import ParamError, Params, load  # noqa: E402
 from agb_common.qos import (COMMAND_PUB, COMMAND_SUB, EVENT_PUB, EVENT_SUB, STATE_PUB, STATE_SUB, STREAM_DEPTH,  # noqa: E402
                             STREAM_PUB, STREAM_SUB)
@@ -205,12 +205,7 @@ class Spec:
     @property
     def interval(self) -> str:
         """``(0, 60]``-style range ('' without bounds)."""
-        if self.lo is None and self.hi is None:
-            return ""
-        lo = "-inf" if self.lo is None else f"{self.lo:g}"
-        hi = "inf" if self.hi is None else f"{self.hi:g}"
-        return (f"{'(' if self.lo_open or self.lo is None else '['}{lo}, "
-                f"{hi}{')' if self.hi_open or self.hi is None else ']'}")
+        return interval_text(self.lo, self.hi, self.lo_open, self.hi_open)
 
     def descriptor(self) -> Any:
         from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
