@@ -35,8 +35,8 @@ def one(grid: str, lam: float, ordering: str) -> dict:
     """One configuration, in this process: times and results."""
     import numpy as np
 
-    from agb_plant_sim.bearing import GasBearing
     from agb_common.params import load
+    from agb_plant_sim.bearing import GasBearing
 
     nt, nz = (int(v) for v in grid.split("x"))
     gb = GasBearing(load("bearing", {"grid.n_theta": nt, "grid.n_z": nz}))

@@ -27,11 +27,11 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 import numpy as np  # noqa: E402
 import scipy.sparse.linalg as spla  # noqa: E402
+from benchlib import Report, best_of  # noqa: E402
 
+from agb_common.params import load  # noqa: E402
 from agb_plant_sim.bearing import GasBearing, rpm_to_rad  # noqa: E402
 from agb_plant_sim.bearing.table import coefficient_table  # noqa: E402
-from agb_common.params import load  # noqa: E402
-from benchlib import Report, best_of  # noqa: E402
 
 
 def best(fn, n=7):

@@ -32,7 +32,6 @@ from pathlib import Path  # noqa: E402
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 import numpy as np  # noqa: E402
-
 from benchlib import Report  # noqa: E402
 
 BASE = "b730416"          # main before issue 10's compute-core work: the BEFORE of every figure
@@ -111,6 +110,7 @@ def lqr_start_cost() -> dict:
     the bearing tables come from the usual cache in both."""
     import shutil
     import tempfile
+
     from agb_plant_sim.bearing.table import cache_dir
     out = {}
     with tempfile.TemporaryDirectory() as d:

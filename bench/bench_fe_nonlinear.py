@@ -28,7 +28,6 @@ from pathlib import Path  # noqa: E402
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 import numpy as np  # noqa: E402
-
 from benchlib import Report  # noqa: E402
 
 TS = 2e-4
@@ -59,8 +58,8 @@ def core_step(overrides, rpm, n, repeats=3):
 
 def coarse_grid_error(rep):
     """Equilibrium, K, D: coarse vs production grid (4 bar, 5 V, the weight share)."""
-    from agb_plant_sim.bearing import GasBearing
     from agb_common.params import load
+    from agb_plant_sim.bearing import GasBearing
     from agb_plant_sim.rotor.rig import build_rig, gas_bearing_static_load
     W = gas_bearing_static_load(build_rig(load("rotor")))
     c = load("plant").section("fe_nonlinear.coarse_grid")

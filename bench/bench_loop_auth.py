@@ -38,7 +38,6 @@ from pathlib import Path  # noqa: E402
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 import numpy as np  # noqa: E402
-
 from benchlib import Report, best_of  # noqa: E402
 
 

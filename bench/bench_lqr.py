@@ -42,9 +42,9 @@ def main():
     t0 = time.perf_counter()
     import control  # noqa: F401
     t_import = time.perf_counter() - t0
+    from agb_common.params import load
     from agb_controller import design_model as dmod
     from agb_controller.lqr import StateFeedbackController, design_lqr
-    from agb_common.params import load
 
     plant = load("plant")
 

@@ -39,7 +39,6 @@ from pathlib import Path  # noqa: E402
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 import numpy as np  # noqa: E402
-
 from benchlib import Report  # noqa: E402
 
 TS = 2e-4          # [s] the rig's sample time (plant.yaml step.dt)
@@ -103,9 +102,9 @@ def pingpong_s(hops: int, executor: str, trips: int = 3000, warm: int = 200, raw
     from rclpy.task import Future
 
     from agb_common.loop_codec import codec
-    from agb_msgs.msg import DiscDisplacement, ValveCommand, ValveState
     from agb_common.qos import STREAM_PUB, STREAM_SUB
     from agb_common.ros_common import make_executor
+    from agb_msgs.msg import DiscDisplacement, ValveCommand, ValveState
 
     types = [DiscDisplacement, ValveCommand, ValveState][:hops] if hops >= 2 else None
     os.environ["AGB_EXECUTOR"] = executor

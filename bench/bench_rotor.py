@@ -31,8 +31,8 @@ for pkg in ("agb_plant_sim", "agb_tools"):
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 import numpy as np  # noqa: E402
-
 from benchlib import Report, best_of  # noqa: E402
+
 from agb_plant_sim.rotor import campbell, modal  # noqa: E402
 from agb_plant_sim.rotor.reduced import ReducedRotor  # noqa: E402
 from agb_plant_sim.rotor.rig import build_rig, load_rig_params  # noqa: E402

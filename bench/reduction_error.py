@@ -26,8 +26,8 @@ for pkg in ("agb_plant_sim", "agb_tools"):
 
 import numpy as np  # noqa: E402
 
-from agb_plant_sim.fe_reduced_plant import reduction_error  # noqa: E402
 from agb_common.params import load  # noqa: E402
+from agb_plant_sim.fe_reduced_plant import reduction_error  # noqa: E402
 
 
 def figure(p, out: Path) -> Path:

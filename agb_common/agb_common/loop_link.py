@@ -48,12 +48,12 @@ import secrets
 import time
 from dataclasses import dataclass
 
-from agb_common.loop_codec import TAG as _TAG
-from agb_msgs.msg import LoopPeer, LoopTag
 from agb_common.loop_auth import KeyError_, LoopAuth, ReplayGuard, order_of, read_key
+from agb_common.loop_codec import TAG as _TAG
 from agb_common.params import ParamError
 from agb_common.qos import STATE_PUB, STATE_SUB
 from agb_common.ros_common import check_enum, enum_values
+from agb_msgs.msg import LoopPeer, LoopTag
 
 #: environment variable naming the loop key file when the node has no ``loop_key_file`` parameter
 KEY_ENV = "AGB_LOOP_KEY_FILE"

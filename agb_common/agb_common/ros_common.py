@@ -19,10 +19,10 @@ from __future__ import annotations
 import importlib
 import math
 import sys
-from pathlib import Path
-from dataclasses import dataclass
-from typing import Any
 from collections.abc import Callable, Iterable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
 
 from agb_common import dds_profile
 
@@ -34,8 +34,17 @@ from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor  #
 
 from agb_common.param_meta import file_meta, interval_text  # noqa: E402
 from agb_common.params import ParamError, Params, load  # noqa: E402
-from agb_common.qos import (COMMAND_PUB, COMMAND_SUB, EVENT_PUB, EVENT_SUB, STATE_PUB, STATE_SUB, STREAM_DEPTH,  # noqa: E402
-                            STREAM_PUB, STREAM_SUB)
+from agb_common.qos import (  # noqa: E402
+    COMMAND_PUB,
+    COMMAND_SUB,
+    EVENT_PUB,
+    EVENT_SUB,
+    STATE_PUB,
+    STATE_SUB,
+    STREAM_DEPTH,
+    STREAM_PUB,
+    STREAM_SUB,
+)
 
 __all__ = ["run_node", "make_executor", "stamp", "message_type", "load_node_params", "Spec", "declare_params",
            "enum_values", "check_enum",

@@ -43,16 +43,14 @@ import numpy as np
 from rclpy.node import Node
 from rclpy.serialization import deserialize_message
 
+from agb_common.diagnostics import ERROR, WARN, Check, Diagnostics
 from agb_common.loop_codec import ENCAPSULATION, codec, frame_end
-
+from agb_common.loop_link import CallGuard, LoopLink
+from agb_common.qos import STATE_PUB, STATE_SUB, STREAM_PUB, STREAM_SUB
+from agb_common.ros_common import Spec, declare_params, enum_values, load_node_params, run_node
 from agb_controller.pid import MODES, build_controller
 from agb_msgs.msg import ControllerStatus, DiscDisplacement, PlantStatus, RotorSpeed, ValveCommand
 from agb_msgs.srv import SetControllerMode
-from agb_common.ros_common import enum_values
-from agb_common.diagnostics import ERROR, WARN, Check, Diagnostics
-from agb_common.loop_link import CallGuard, LoopLink
-from agb_common.qos import STATE_PUB, STATE_SUB, STREAM_PUB, STREAM_SUB
-from agb_common.ros_common import Spec, declare_params, load_node_params, run_node
 
 _U32 = 2**32 - 1
 #: raw CDR of the loop topics (issue 10: agb_common/loop_codec.py)

@@ -54,7 +54,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from agb_common.discretize import zoh  # noqa: F401  (re-exported: design_model.zoh)
+from agb_common.discretize import zoh
 from agb_common.params import Params, load
 
 __all__ = ["DesignModel", "full_model", "reduce_modal", "zoh", "design_model",

@@ -49,9 +49,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from agb_common.params import Params, load
 from agb_controller.design_model import DesignModel, design_model
 from agb_controller.pid import StateGuard, _sign
-from agb_common.params import Params, load
 
 __all__ = ["LQRDesign", "design_lqr", "design_from_params", "StateFeedbackController",
            "augmented", "closed_loop_matrix", "full_closed_loop_matrix", "discrete_to_continuous",

@@ -439,8 +439,8 @@ _RIGS: dict = {}
 
 
 def _rig_model(kx, ky, c, plant_params):
-    from agb_plant_sim.rotor.rig import build_rig
     from agb_plant_sim.calibration import calibration_digest
+    from agb_plant_sim.rotor.rig import build_rig
     p = plant_params if plant_params is not None else load("agb_plant_sim:plant")
     key = (float(kx), float(ky), float(c), p.digest(), calibration_digest())
     if key not in _RIGS:

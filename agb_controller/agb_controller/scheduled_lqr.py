@@ -88,9 +88,9 @@ from types import SimpleNamespace
 
 import numpy as np
 
+from agb_common.params import ParamError, Params, load
 from agb_controller.design_model import DesignModel, design_model
 from agb_controller.lqr import LQRDesign, StateFeedbackController, design_lqr
-from agb_common.params import ParamError, Params, load
 
 __all__ = ["Schedule", "align", "design_schedule", "schedule_from_params", "design_point",
            "synchronous_filter", "ScheduledStateFeedbackController", "flip_design_model"]

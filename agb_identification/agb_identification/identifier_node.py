@@ -58,15 +58,14 @@ from functools import partial
 import numpy as np
 from rclpy.node import Node
 
-from agb_msgs.msg import DiscDisplacement, ImpactForce, ModalEstimate, RotorSpeed
-from agb_msgs.srv import RunIdentification
-from agb_common.ros_common import check_enum
+from agb_common.diagnostics import ERROR, WARN, Check, Diagnostics
+from agb_common.qos import STREAM_DEPTH, STREAM_SUB
+from agb_common.ros_common import check_enum, load_node_params, run_node, stamp
 from agb_identification.config import IdentificationConfig
 from agb_identification.grey_box import IdentificationError
 from agb_identification.pipeline import identify_stream
-from agb_common.diagnostics import ERROR, WARN, Check, Diagnostics
-from agb_common.qos import STREAM_DEPTH, STREAM_SUB
-from agb_common.ros_common import load_node_params, run_node, stamp
+from agb_msgs.msg import DiscDisplacement, ImpactForce, ModalEstimate, RotorSpeed
+from agb_msgs.srv import RunIdentification
 
 #: The reader profile of per-step data (ros_common.py: reliable, keep-all; the plant's
 #: writers keep STREAM_DEPTH = 2 s of samples for a reader that lags). What it holds is

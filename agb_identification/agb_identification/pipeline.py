@@ -31,8 +31,13 @@ from numpy.typing import ArrayLike
 
 from agb_identification.config import SampleLimits
 from agb_identification.grey_box import GreyBoxResult, IdentificationError, ImpactRecord, identify
-from agb_identification.preprocess import (AmplitudeCheck, amplitude_check, impact_onsets,
-                                           impact_window, subtract_reference)
+from agb_identification.preprocess import (
+    AmplitudeCheck,
+    amplitude_check,
+    impact_onsets,
+    impact_window,
+    subtract_reference,
+)
 
 __all__ = ["StreamResult", "identify_stream"]
 

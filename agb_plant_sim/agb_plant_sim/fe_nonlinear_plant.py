@@ -40,8 +40,8 @@ import math
 
 import numpy as np
 
-from agb_plant_sim.bearing.transient import FilmStepError, FilmStepper
 from agb_common.params import ParamError, Params, load
+from agb_plant_sim.bearing.transient import FilmStepError, FilmStepper
 
 __all__ = ["FENonlinearPlant", "FilmStepError", "static_shape", "film_bearing_params"]
 

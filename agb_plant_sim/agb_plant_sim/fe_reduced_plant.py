@@ -21,10 +21,10 @@ from typing import Any
 
 import numpy as np
 
+from agb_common.params import Params
 from agb_plant_sim.fe_plant import FELinearPlant
 from agb_plant_sim.modal_reduction import reduce_modal
 from agb_plant_sim.scheduled_step import ScheduledStep
-from agb_common.params import Params
 
 __all__ = ["FEReducedPlant"]
 

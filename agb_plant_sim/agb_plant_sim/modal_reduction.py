@@ -33,8 +33,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from numpy.typing import ArrayLike
 import scipy.linalg as sla
+from numpy.typing import ArrayLike
 
 from agb_common.discretize import zoh
 

@@ -65,17 +65,23 @@ from rclpy.node import Node
 from rclpy.serialization import deserialize_message
 from rosgraph_msgs.msg import Clock
 
-from agb_common.loop_codec import codec, stamp_parts
-
-from agb_msgs.msg import (BearingState, DiscDisplacement, ImpactForce, PlantStatus, RotorSpeed, SpeedCommand,
-                          ValveCommand, ValveState)
-from agb_msgs.srv import TriggerImpact
-from agb_common.ros_common import check_enum, enum_values
 from agb_common.diagnostics import ERROR, WARN, Check, Diagnostics
+from agb_common.loop_codec import codec, stamp_parts
 from agb_common.loop_link import ROLES, CallGuard, LoopLink, new_id
-from agb_plant_sim.plant import PlantSimulation, valve_params
 from agb_common.qos import COMMAND_SUB, EVENT_PUB, EVENT_SUB, STATE_PUB, STREAM_PUB, STREAM_SUB
-from agb_common.ros_common import Spec, declare_params, load_node_params, run_node, stamp
+from agb_common.ros_common import Spec, check_enum, declare_params, enum_values, load_node_params, run_node, stamp
+from agb_msgs.msg import (
+    BearingState,
+    DiscDisplacement,
+    ImpactForce,
+    PlantStatus,
+    RotorSpeed,
+    SpeedCommand,
+    ValveCommand,
+    ValveState,
+)
+from agb_msgs.srv import TriggerImpact
+from agb_plant_sim.plant import PlantSimulation, valve_params
 
 #: kept for the nodes that import it: the reader profile of per-step data
 LOOP_QOS = STREAM_SUB

@@ -36,13 +36,13 @@ import numpy as np
 from rclpy.node import Node
 from rclpy.serialization import deserialize_message
 
-from agb_common.loop_codec import ENCAPSULATION, codec, frame_end
-from agb_msgs.msg import ValveCommand, ValveState
 from agb_common.diagnostics import WARN, Check, Diagnostics
+from agb_common.loop_codec import ENCAPSULATION, codec, frame_end
 from agb_common.loop_link import LoopLink
-from agb_plant_sim.piezo_valve import build_valves
 from agb_common.qos import STREAM_PUB, STREAM_SUB
 from agb_common.ros_common import load_node_params, run_node
+from agb_msgs.msg import ValveCommand, ValveState
+from agb_plant_sim.piezo_valve import build_valves
 
 __all__ = ["ValveNode", "main"]
 

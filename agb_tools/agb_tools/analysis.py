@@ -492,11 +492,11 @@ def analyze_runup(bag: str | Path, namespace: str | None = None, revs: int = 4, 
             seen += 1
             if topic == t_d:
                 if fast_d is not None and raw[1] == 1:
-                    sec, ns, _, k, x, y = fast_d(raw)[:6]
+                    sec, nsec, _, k, x, y = fast_d(raw)[:6]
                 else:
                     m = des(raw, DISPLACEMENT)
-                    k, x, y, sec, ns = int(m.step), m.x, m.y, m.header.stamp.sec, m.header.stamp.nanosec
-                last = (k, sec * 1_000_000_000 + ns)
+                    k, x, y, sec, nsec = int(m.step), m.x, m.y, m.header.stamp.sec, m.header.stamp.nanosec
+                last = (k, sec * 1_000_000_000 + nsec)
                 if first is None:
                     first = last
                 full = join.put(0, k, x, y)

@@ -33,8 +33,8 @@ import json
 import shutil
 import struct
 import threading
-from pathlib import Path
 from collections.abc import Iterable, Iterator
+from pathlib import Path
 
 import numpy as np
 import yaml

@@ -20,8 +20,8 @@ Remapping: ``remap`` maps a recorded topic, or a namespace prefix such as
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
 from collections.abc import Iterator
+from dataclasses import dataclass
 
 from agb_tools.bag import BagError, BagReader
 

@@ -116,8 +116,8 @@ class RecorderNode(Node):
         self._done_since: float | None = None
         self._final_holding = False
         if self.stop_after_plant_done:
-            from agb_msgs.msg import PlantStatus
             from agb_common.qos import STATE_SUB
+            from agb_msgs.msg import PlantStatus
             self.create_subscription(PlantStatus, "plant_status", self._on_plant_status, STATE_SUB)
         self.create_timer(0.05, self._announce, clock=steady)
         self.get_logger().info(f"recording {self.wanted} into {bag}")

@@ -111,8 +111,8 @@ def split_overrides(point: dict) -> tuple[list[str], list[str], dict]:
 def solve_bearing_point(rotor_overrides, bearing_overrides, st: StudySettings) -> BearingPoint:
     """The rig (plant.yaml fe_linear + calibration + these overrides) with the MRE
     bearing linearised at ``st.speeds_rpm``."""
-    from agb_plant_sim.bearing.model import GasBearing
     from agb_common.params import load
+    from agb_plant_sim.bearing.model import GasBearing
     from agb_plant_sim.rotor import TableBearing
     from agb_plant_sim.rotor.rig import build_rig, gas_bearing_static_load
 

@@ -148,11 +148,11 @@ def run_runup(cfg: RunupConfig, progress=None) -> RunupResult:
     from rclpy.clock import ClockType
     from rclpy.task import Future
 
-    from agb_controller.controller_node import ControllerNode
     from agb_common.params import load
+    from agb_common.ros_common import make_executor
+    from agb_controller.controller_node import ControllerNode
     from agb_plant_sim.plant import valve_overrides
     from agb_plant_sim.plant_node import PlantNode
-    from agb_common.ros_common import make_executor
     from agb_plant_sim.valve_node import ValveNode
     from agb_tools.recorder_node import RecorderNode
     from agb_tools.runup_node import RunupNode, profile_duration

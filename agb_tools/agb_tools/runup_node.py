@@ -29,14 +29,13 @@ import struct
 from rclpy.node import Node
 from rclpy.serialization import deserialize_message
 
-from agb_common.loop_codec import codec
-
-from agb_msgs.msg import BearingState, DiscDisplacement, RotorSpeed, SpeedCommand
 from agb_common.diagnostics import ERROR, WARN, Check, Diagnostics
+from agb_common.loop_codec import codec
 from agb_common.loop_link import LoopLink
 from agb_common.params import ParamError
 from agb_common.qos import COMMAND_PUB, STREAM_SUB
 from agb_common.ros_common import Spec, declare_params, run_node
+from agb_msgs.msg import BearingState, DiscDisplacement, RotorSpeed, SpeedCommand
 
 RPM = 2 * math.pi / 60.0
 #: raw CDR of the loop topics (issue 10: agb_common/loop_codec.py)

@@ -142,7 +142,7 @@ def points_of(doc: dict, where: str = "spec") -> list[dict]:
 def load_spec(path: str | Path) -> SweepSpec:
     import yaml
 
-    from agb_common.params import yaml_load as _yaml_load   # YAML with 1e5-style floats, as the parameter files
+    from agb_common.params import yaml_load as _yaml_load  # YAML with 1e5-style floats, as the parameter files
     path = Path(path)
     try:
         doc = _yaml_load(path.read_text())
@@ -171,8 +171,8 @@ def _digest(obj) -> str:
 def context_digest(settings: StudySettings) -> str:
     """What every result depends on besides the point: study settings, calibration
     in force and the parameter files' contents."""
-    from agb_plant_sim.calibration import calibration_digest
     from agb_common.params import load
+    from agb_plant_sim.calibration import calibration_digest
     files = [load(n).digest() for n in ("agb_plant_sim:plant", "agb_plant_sim:rotor", "agb_plant_sim:bearing",
                                           "agb_controller:controller")]
     return _digest([asdict(settings), calibration_digest(), files])

@@ -44,10 +44,10 @@ def run_staircase(bag: str | Path, closed_loop: bool, step_v: float = 1.0, dwell
     import rclpy
     from rclpy.node import Node
 
-    from agb_msgs.msg import ValveCommand, ValveState  # type: ignore[attr-defined]
     from agb_common.loop_link import LoopLink, new_id
     from agb_common.qos import STREAM_PUB, STREAM_SUB
     from agb_common.ros_common import make_executor
+    from agb_msgs.msg import ValveCommand, ValveState  # type: ignore[attr-defined]
     from agb_plant_sim.valve_node import ValveNode
     from agb_tools.recorder_node import RecorderNode
 

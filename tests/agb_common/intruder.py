@@ -33,12 +33,11 @@ import time
 
 os.environ.setdefault("HOME", "/tmp")
 
-import rclpy  # noqa: E402
-from rclpy.node import Node  # noqa: E402
-from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy  # noqa: E402
+import rclpy
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
-from agb_msgs.msg import (DiscDisplacement, LoopPeer, LoopTag, SpeedCommand, ValveCommand,  # noqa: E402
-                          ValveState)
+from agb_msgs.msg import DiscDisplacement, LoopPeer, LoopTag, SpeedCommand, ValveCommand, ValveState
 
 REL = ReliabilityPolicy.RELIABLE
 # the intruder's writers keep everything, so every forgery reaches every reader (and is counted)
@@ -137,9 +136,10 @@ def main() -> int:
     say(sent=sent, step=last_step[0], first_step=k0)
 
     # service calls and a parameter change, with the run-up node's tag copied (sender, session, MAC)
-    from agb_msgs.srv import SetControllerMode, TriggerImpact
     from rcl_interfaces.srv import SetParameters
     from rclpy.parameter import Parameter
+
+    from agb_msgs.srv import SetControllerMode, TriggerImpact
     runup_tag = g["speed"].tag
     clients = {"set_mode": node.create_client(SetControllerMode, "set_mode"),
                "trigger_impact": node.create_client(TriggerImpact, "trigger_impact"),
@@ -150,7 +150,7 @@ def main() -> int:
                 say(error="services not found")
                 return 1
     futs = []
-    for i in range(n_calls := 5):
+    for _ in range(n_calls := 5):
         futs.append(("set_mode", clients["set_mode"].call_async(
             SetControllerMode.Request(mode="off", tag=copy.deepcopy(runup_tag)))))
         futs.append(("trigger_impact", clients["trigger_impact"].call_async(

@@ -41,10 +41,10 @@ def _listener(ros_context):
 @pytest.mark.ros
 def test_controller_reports_ok_then_warn_on_a_bad_measurement_then_error_on_the_watchdog(executor, ros_context):
     from rclpy.parameter import Parameter
+    from test_nodes_bad_input import _controller_rig
 
     from agb_controller.controller_node import ControllerNode
     from agb_msgs.msg import DiscDisplacement
-    from test_nodes_bad_input import _controller_rig
     listener, diags = _listener(ros_context)
     executor.add_node(listener)
     ctrl = ControllerNode(context=ros_context, parameter_overrides=[
@@ -68,11 +68,11 @@ def test_controller_reports_ok_then_warn_on_a_bad_measurement_then_error_on_the_
 
 @pytest.mark.ros
 def test_plant_reports_warn_when_degraded_and_error_at_the_bias(executor, ros_context):
+    from loop_peers import FakePeer, wait_paired
     from rclpy.parameter import Parameter
 
     from agb_msgs.msg import DiscDisplacement, ValveCommand
     from agb_plant_sim.plant_node import PlantNode
-    from loop_peers import FakePeer, wait_paired
     listener, diags = _listener(ros_context)
     executor.add_node(listener)
     plant = PlantNode(context=ros_context, namespace="/dg", parameter_overrides=[

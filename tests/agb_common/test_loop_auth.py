@@ -11,8 +11,19 @@ import stat
 import numpy as np
 import pytest
 
-from agb_common.loop_auth import (HOT, KeyError_, LoopAuth, ReplayGuard, new_key, order_from_cdr, order_of, payload,
-                                     payload_from_cdr, read_key, write_key)
+from agb_common.loop_auth import (
+    HOT,
+    KeyError_,
+    LoopAuth,
+    ReplayGuard,
+    new_key,
+    order_from_cdr,
+    order_of,
+    payload,
+    payload_from_cdr,
+    read_key,
+    write_key,
+)
 
 
 def test_key_file_is_created_0600_and_read_back(tmp_path):

@@ -145,8 +145,8 @@ def test_mac_signed_from_the_bytes_is_the_mac_of_the_message(name):
 
 
 def test_stamp_parts_split_time_as_the_nodes_stamp():
-    from agb_common.ros_common import stamp
     from agb_common.loop_codec import stamp_parts
+    from agb_common.ros_common import stamp
     for k in (0, 1, 4999, 5000, 5001, 13561, 59999, 60000, 10**7 + 3):
         t = k * 2e-4
         s = stamp(t)

@@ -187,9 +187,9 @@ def test_keyed_set_mode_serves_only_fresh_requests_signed_with_the_runs_key(tmp_
     from rclpy.node import Node
     from rclpy.parameter import Parameter
 
+    from agb_common.loop_auth import LoopAuth, new_key, sign_request, write_key
     from agb_controller.controller_node import ControllerNode
     from agb_msgs.srv import SetControllerMode
-    from agb_common.loop_auth import LoopAuth, new_key, sign_request, write_key
     key = write_key(tmp_path / "loop.key")
     ctrl = ControllerNode(context=ros_context, namespace="/keyed", parameter_overrides=[
         Parameter("loop_key_file", value=str(tmp_path / "loop.key"))])
@@ -223,12 +223,12 @@ def test_keyed_set_mode_serves_only_fresh_requests_signed_with_the_runs_key(tmp_
 def test_unauthenticated_impact_topic_takes_only_the_paired_runup_or_allowed_callers(executor, ros_context):
     """Without a key (pairing by tags): an `impact` message hits the disc only when it
     names the plant's session and comes from an allowed sender; the rest is counted."""
+    from loop_peers import FakePeer
     from rclpy.parameter import Parameter
 
+    from agb_common.qos import EVENT_PUB
     from agb_msgs.msg import ImpactForce, LoopTag
     from agb_plant_sim.plant_node import PlantNode
-    from agb_common.qos import EVENT_PUB
-    from loop_peers import FakePeer
     plant = PlantNode(context=ros_context, namespace="/imp", parameter_overrides=[
         Parameter("overrides", value=["model=equivalent_2dof"]), Parameter("lockstep", value=False),
         Parameter("allowed_callers", value=["00000000000000cd"])])
@@ -280,9 +280,9 @@ def test_keyed_link_refuses_to_check_a_bare_tag(tmp_path, ros_context):
     from rclpy.node import Node
     from rclpy.parameter import Parameter
 
-    from agb_msgs.msg import DiscDisplacement
     from agb_common.loop_auth import write_key
     from agb_common.loop_link import LoopLink
+    from agb_msgs.msg import DiscDisplacement
     write_key(tmp_path / "k")
     node = Node("bare", context=ros_context, parameter_overrides=[
         Parameter("loop_key_file", value=str(tmp_path / "k"))])

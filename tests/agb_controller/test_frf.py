@@ -8,9 +8,9 @@ import math
 import numpy as np
 import pytest
 
+from agb_common.params import load
 from agb_controller.frf import closed_loop_frf, p_controller_tf, valve_tf
 from agb_controller.pid import PController
-from agb_common.params import load
 from agb_plant_sim.plant import PlantSimulation
 
 J3 = ["fe_linear.bearing_overrides=['injection.supply_pressure=7.0e5']"]
@@ -125,9 +125,9 @@ def _settled_amplitude(ctrl, plant_ov, f, axis, f0=1.0, rpm=0.0, seconds=1.5):
 def test_lqr_frf_matches_the_time_domain_simulation():
     """The observer-based compensator's C(z) (derived, not simulated) gives the
     same settled response as the StateFeedbackController stepped with the plant."""
+    from agb_controller.frf import lqr_controller_tf
     from agb_controller.lqr import design_from_params
     from agb_controller.pid import build_controller
-    from agb_controller.frf import lqr_controller_tf
     d = design_from_params()
     f = 130.0
     H = closed_loop_frf(0.0, [f], lambda z: lqr_controller_tf(z, d), None, TS)["H"][0]

@@ -11,13 +11,18 @@ import pytest
 from scipy.linalg import solve_discrete_are
 from scipy.optimize import linear_sum_assignment
 
+from agb_common.params import load
 from agb_controller.design_model import full_model, modal_frequencies, reduction_check, zoh
-from agb_controller.lqr import (StateFeedbackController, augmented, closed_loop_matrix,
-                                design_from_params, discrete_to_continuous,
-                                full_closed_loop_matrix)
+from agb_controller.lqr import (
+    StateFeedbackController,
+    augmented,
+    closed_loop_matrix,
+    design_from_params,
+    discrete_to_continuous,
+    full_closed_loop_matrix,
+)
 from agb_controller.pid import MODES, build_controller
 from agb_controller.root_locus import first_modes, pd_matrix, root_locus
-from agb_common.params import load
 
 
 @pytest.fixture(scope="module")

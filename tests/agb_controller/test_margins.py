@@ -11,8 +11,8 @@ import math
 import numpy as np
 import pytest
 
-from agb_controller import margins as M
 from agb_common.params import load
+from agb_controller import margins as M
 
 TS = 2e-4
 

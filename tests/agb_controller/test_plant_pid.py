@@ -8,8 +8,8 @@ import math
 import numpy as np
 import pytest
 
-from agb_controller.pid import PController, PIDController, build_controller
 from agb_common.params import load
+from agb_controller.pid import PController, PIDController, build_controller
 from agb_plant_sim.plant import DiscretePlant, PlantSimulation, equivalent_2dof
 
 

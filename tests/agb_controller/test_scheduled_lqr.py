@@ -10,12 +10,16 @@ import math
 import numpy as np
 import pytest
 
+from agb_common.params import load
 from agb_controller.design_model import design_model
 from agb_controller.lqr import augmented, design_from_params
 from agb_controller.pid import MODES, build_controller
-from agb_controller.scheduled_lqr import (ScheduledStateFeedbackController, align, flip_design_model,
-                                          schedule_from_params)
-from agb_common.params import load
+from agb_controller.scheduled_lqr import (
+    ScheduledStateFeedbackController,
+    align,
+    flip_design_model,
+    schedule_from_params,
+)
 
 RPM = math.pi / 30
 
@@ -215,11 +219,11 @@ def test_node_schedules_on_the_measured_speed_and_switches_bumplessly(executor, 
     """The controller node in mode lqr_scheduled takes its plant's `speed`
     topic; a switch lqr_scheduled -> pid_retuned -> lqr_scheduled over the
     `mode` parameter keeps the command continuous."""
+    from loop_peers import FakePeer, new_id, wait_paired
     from rclpy.parameter import Parameter
 
     from agb_controller.controller_node import ControllerNode
     from agb_msgs.msg import DiscDisplacement, RotorSpeed, ValveCommand
-    from loop_peers import FakePeer, new_id, wait_paired
 
     ctrl = ControllerNode(context=ros_context, parameter_overrides=[Parameter("mode", value="lqr_scheduled")])
     plant = FakePeer(ros_context, "plant", upstream_role="controller", session=new_id())

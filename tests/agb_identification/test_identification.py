@@ -326,8 +326,8 @@ def test_missing_samples_fit_on_the_complete_windows():
 
 def test_identification_config_ranges():
     """identification.yaml values are checked when loaded: one line naming the key."""
-    from agb_identification.config import IdentificationConfig
     from agb_common.params import ParamError, load
+    from agb_identification.config import IdentificationConfig
 
     cfg = IdentificationConfig.from_params(load("identification"), dt=2e-4, gap=36e-6)
     assert cfg.dt == 2e-4 and cfg.window == 0.2 and cfg.limits.displacement == 1e-3

@@ -120,9 +120,9 @@ def test_with_plant_node_and_trigger_impact(executor, ros_context):
     trigger_impact service; its impact_force messages and displacements are all the
     identifier needs. The 2-DOF plant is inside the model class and noise-free: fn
     to 1e-4 of the plant's own eigenvalues."""
+    from agb_common.params import load
     from agb_identification.identifier_node import IdentifierNode
     from agb_plant_sim.plant import equivalent_2dof
-    from agb_common.params import load
     from agb_plant_sim.plant_node import PlantNode
     ov = ["model=equivalent_2dof", "equivalent_2dof.damping_ratio_x=0.05",
           "equivalent_2dof.damping_ratio_y=0.05"]

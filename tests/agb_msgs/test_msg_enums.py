@@ -40,10 +40,10 @@ def _cls(path):
 def test_every_constant_round_trips_through_cdr_and_is_the_value_the_code_uses():
     from rclpy.serialization import deserialize_message, serialize_message
 
+    from agb_common.loop_link import ROLES
     from agb_common.ros_common import enum_values
     from agb_controller.pid import MODES
     from agb_msgs.srv import SetControllerMode
-    from agb_common.loop_link import ROLES
     from agb_tools.bag import typestore
     ts = typestore()
     n = 0
@@ -70,18 +70,18 @@ def test_every_constant_round_trips_through_cdr_and_is_the_value_the_code_uses()
         == enum_values(SetControllerMode.Request, "MODE")
     assert ROLES == enum_values(_cls("agb_msgs/msg/LoopPeer"), "ROLE")
     assert enum_values(_cls("agb_msgs/msg/PlantStatus"), "VALVE_SOURCE") == ("node", "internal")
-    from agb_identification.grey_box import modes          # a gyroscopic 2-DOF rotor: both whirls
+    from agb_identification.grey_box import modes  # a gyroscopic 2-DOF rotor: both whirls
     labels = modes(np.eye(2), np.array([[1.0, 40.0], [-40.0, 1.0]]), np.diag([4e4, 5e4]), omega=100.0)[4]
     assert {"forward", "backward"} <= set(labels) <= set(enum_values(_cls("agb_msgs/msg/ModalEstimate"), "WHIRL"))
     assert modes(np.eye(2), np.eye(2), np.diag([4e4, 5e4]), omega=0.0)[4] == ["", ""]
 
 
 def test_an_unknown_value_is_refused_with_a_clear_error(executor, ros_context):
+    from agb_common.loop_link import LoopLink
     from agb_common.ros_common import check_enum
     from agb_controller.controller_node import ControllerNode
     from agb_msgs.msg import LoopPeer, LoopTag, PlantStatus
     from agb_msgs.srv import SetControllerMode
-    from agb_common.loop_link import LoopLink
     with pytest.raises(ValueError, match=r"plant state 'stopped' is not one of PlantStatus\.STATE_\*: "
                                          r"waiting, running, degraded, done$"):
         check_enum(PlantStatus, "STATE", "stopped", "plant state")
@@ -175,7 +175,6 @@ def old_bag(tmp_path_factory):
 
 def test_a_bag_from_before_the_constants_reads_analyses_and_plays(old_bag, executor, ros_context):
     from agb_msgs.msg import ControllerStatus
-
     from agb_tools.bag import BagReader
     # the bag carries the old definitions (no constants); reading uses them, not the installed ones
     with BagReader(old_bag) as r:

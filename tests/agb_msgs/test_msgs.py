@@ -52,11 +52,11 @@ def test_publish_and_receive(name, executor, ros_context):
 
 
 def test_set_controller_mode_service(executor, ros_context):
-    from agb_controller.controller_node import ControllerNode
-    from agb_msgs.srv import SetControllerMode
     from rclpy.parameter import Parameter
 
+    from agb_controller.controller_node import ControllerNode
     from agb_msgs.msg import LoopTag
+    from agb_msgs.srv import SetControllerMode
     # unauthenticated loop (no key): callers are the paired run-up node or allowed_callers
     ctrl = ControllerNode(context=ros_context, parameter_overrides=[
         Parameter("allowed_callers", value=["00000000000000ab"])])

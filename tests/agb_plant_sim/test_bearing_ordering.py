@@ -14,8 +14,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from agb_plant_sim.bearing import GasBearing
 from agb_common.params import load
+from agb_plant_sim.bearing import GasBearing
 
 E = (8e-6, -3e-6)
 

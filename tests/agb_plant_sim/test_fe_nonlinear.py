@@ -3,18 +3,16 @@ propagation and touchdown, verified against closed forms, the static solver,
 Lund's perturbation and the linear plant (verification, not validation)."""
 from __future__ import annotations
 
-import math
-
 import numpy as np
 import pytest
 from scipy.integrate import quad_vec
 from scipy.linalg import expm
 
+from agb_common.discretize import polynomial_hold
+from agb_common.params import load
 from agb_plant_sim.bearing import GasBearing, rpm_to_rad
 from agb_plant_sim.bearing.transient import FilmStepper, TransientFilm, bdf_weights
 from agb_plant_sim.contact import SleeveContact
-from agb_common.discretize import polynomial_hold
-from agb_common.params import load
 
 COARSE = ["fe_nonlinear.film_grid=coarse"]
 

@@ -9,8 +9,8 @@ import math
 import numpy as np
 import pytest
 
-from agb_plant_sim.bearing import GasBearing, rpm_to_rad
 from agb_common.params import load
+from agb_plant_sim.bearing import GasBearing, rpm_to_rad
 from agb_plant_sim.rotor.rig import build_rig, gas_bearing_static_load
 from agb_plant_sim.whirl_stability import least_stable_mode, stability_threshold
 

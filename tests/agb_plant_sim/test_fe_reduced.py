@@ -14,9 +14,9 @@ import numpy as np
 import pytest
 
 from agb_common.discretize import zoh
+from agb_common.params import load
 from agb_plant_sim.fe_reduced_plant import reduction_error
 from agb_plant_sim.modal_reduction import ModeCountError, reduce_modal
-from agb_common.params import load
 from agb_plant_sim.plant import PlantSimulation
 
 BOUNDS = {"frf": {"disc": 1e-5, "journal": 1e-4, "journal_velocity": 1e-2},

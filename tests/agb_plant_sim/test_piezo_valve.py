@@ -9,8 +9,16 @@ import pytest
 
 from agb_common.params import ParamError, load
 from agb_plant_sim.piezo_valve import (
-    DiscretePD, FourValves, PIHysteresis, PiezoStacks, ValveParams,
-    hysteresis_width, literal_pd_matrix, staircase_levels, staircase_response)
+    DiscretePD,
+    FourValves,
+    PiezoStacks,
+    PIHysteresis,
+    ValveParams,
+    hysteresis_width,
+    literal_pd_matrix,
+    staircase_levels,
+    staircase_response,
+)
 
 
 @pytest.fixture(scope="module")

@@ -11,8 +11,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from agb_plant_sim.rotor import (CallableBearing, LinearBearing, RotorModel, TableBearing,
-                                 annular_disc, campbell, modal)
+from agb_plant_sim.rotor import CallableBearing, LinearBearing, RotorModel, TableBearing, annular_disc, campbell, modal
 from agb_plant_sim.rotor.reduced import DEFAULT_TOL, ReducedBasisError, ReducedRotor
 from agb_plant_sim.rotor.rig import build_rig, with_gas_bearing
 

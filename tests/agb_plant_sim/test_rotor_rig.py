@@ -13,9 +13,15 @@ import pytest
 from agb_common.params import ParamError
 from agb_plant_sim.rotor import CallableBearing, campbell, modal, unbalance_response
 from agb_plant_sim.rotor.modal import undamped_frequencies
-from agb_plant_sim.rotor.rig import (build_rig, gas_bearing_static_load, gravity_force,
-                                     load_rig_params, nominal_gas_coefficients, state_space,
-                                     with_gas_bearing)
+from agb_plant_sim.rotor.rig import (
+    build_rig,
+    gas_bearing_static_load,
+    gravity_force,
+    load_rig_params,
+    nominal_gas_coefficients,
+    state_space,
+    with_gas_bearing,
+)
 
 RPM = np.pi / 30
 # The rotor FE model of issue 3 as the thesis builds it (sec. 3.2): gas bearing rigidly mounted. The active

@@ -10,10 +10,10 @@ import pytest
 rclpy = pytest.importorskip("rclpy")
 pytestmark = pytest.mark.ros
 
+from loop_peers import FakePeer, new_id, wait_paired  # noqa: E402
+
 from agb_msgs.msg import ValveCommand, ValveState  # noqa: E402
 from agb_plant_sim.valve_node import ValveNode  # noqa: E402
-
-from loop_peers import FakePeer, new_id, wait_paired  # noqa: E402
 
 
 @pytest.fixture

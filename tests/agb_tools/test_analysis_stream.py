@@ -9,8 +9,7 @@ import tracemalloc
 import numpy as np
 import pytest
 
-from agb_tools.analysis import (RunupAccumulator, analyze_runup, envelope, runup_arrays,
-                                synchronous_amplitude, waterfall)
+from agb_tools.analysis import RunupAccumulator, analyze_runup, envelope, runup_arrays, synchronous_amplitude, waterfall
 from agb_tools.bag import BagWriter, new_message, typestore
 
 DT = 2e-4
@@ -136,6 +135,7 @@ def test_runup_bag_analysed_offline_gives_the_runs_numbers(tmp_path, capsys):
     equals the one the run-up node saw live on the topic, sample by sample."""
     import subprocess
     import sys
+
     from agb_tools.cli import main
     r = subprocess.run([sys.executable, "-m", "agb_tools", "runup", "--modes", "pid", "--from", "6000", "--to",
                         "7500", "--rate", "5000", "--json", "--out", str(tmp_path), "--namespace", "/ma"],

@@ -15,8 +15,18 @@ import numpy as np
 import pytest
 import yaml
 
-from agb_tools.bag import (BagError, BagReader, BagWriter, StepTrack, bag_info, new_message, read_bag,
-                           recover, step_of, typestore)
+from agb_tools.bag import (
+    BagError,
+    BagReader,
+    BagWriter,
+    StepTrack,
+    bag_info,
+    new_message,
+    read_bag,
+    recover,
+    step_of,
+    typestore,
+)
 from agb_tools.mcap_file import ChunkedMcapWriter
 
 DISP, SPEED, FORCE = "agb_msgs/msg/DiscDisplacement", "agb_msgs/msg/RotorSpeed", "agb_msgs/msg/ImpactForce"

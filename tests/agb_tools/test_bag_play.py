@@ -55,8 +55,9 @@ def runup_bag(tmp_path_factory):
 
 
 def test_runup_bag_played_arrives_complete_and_in_order(runup_bag, executor, ros_context):
-    from agb_msgs.msg import DiscDisplacement, RotorSpeed, ValveCommand
     from rosgraph_msgs.msg import Clock
+
+    from agb_msgs.msg import DiscDisplacement, RotorSpeed, ValveCommand
     from agb_tools.bag import read_bag
     rec = read_bag(runup_bag)
     want = {t: [m.step for _, m in rec[t]] for t in ("/pl/displacement", "/pl/speed", "/pl/valve_command")}

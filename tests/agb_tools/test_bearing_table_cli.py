@@ -5,9 +5,9 @@ import json
 
 import numpy as np
 
+from agb_common.params import load
 from agb_plant_sim.bearing import GasBearing, rpm_to_rad
 from agb_plant_sim.bearing.table import coefficient_table
-from agb_common.params import load
 
 COARSE = ["grid.n_theta=48", "grid.n_z=12"]
 

@@ -40,8 +40,8 @@ def test_noise_and_runout_with_and_without_the_force_topic(tmp_path, capsys):
     (the Must-show tolerance of offline vs online: 0.1 % in frequency, 1 % in
     damping); against the FE modes the noisy fit keeps the accuracy of
     test_noise_robustness (1 % / 10 %, J2's needs)."""
-    from agb_identification.experiment import impact_test
     from agb_common.params import load
+    from agb_identification.experiment import impact_test
     from agb_plant_sim.plant import PlantSimulation
     from agb_tools.impact_bag import onsets_from_response, read_impact_stream, write_impact_bag
 

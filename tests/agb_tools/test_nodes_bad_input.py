@@ -7,10 +7,10 @@ import math
 
 import numpy as np
 import pytest
+from loop_peers import FakePeer, new_id, wait_paired
 from rclpy.parameter import Parameter
 
 from agb_msgs.msg import ControllerStatus, DiscDisplacement, ValveCommand
-from loop_peers import FakePeer, new_id, wait_paired
 
 pytestmark = pytest.mark.ros
 

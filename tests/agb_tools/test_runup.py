@@ -118,6 +118,7 @@ def test_pid_halves_the_1x_amplitude_at_7000_rpm(runups):
 
 def test_recorder_destroyed_mid_run_leaves_a_readable_bag(tmp_path, executor, ros_context):
     from rclpy.node import Node
+
     from agb_msgs.msg import DiscDisplacement
     from agb_tools.recorder_node import RecorderNode
 
@@ -169,6 +170,7 @@ def test_waterfall_finds_a_tone_at_its_frequency():
     """The waterfall's spectrum of a 1X tone peaks at the running frequency
     with the tone's amplitude (Hann window, amplitude-corrected)."""
     import numpy as np
+
     from agb_tools.analysis import waterfall
     dt, f = 2e-4, 125.0
     t = np.arange(0, 1.0, dt)

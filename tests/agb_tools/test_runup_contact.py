@@ -5,11 +5,11 @@ from __future__ import annotations
 
 import pytest
 from builtin_interfaces.msg import Time
+from loop_peers import FakePeer, new_id, wait_paired
 from rclpy.parameter import Parameter
 from std_msgs.msg import Header
 
 from agb_msgs.msg import BearingState, RotorSpeed, SpeedCommand
-from loop_peers import FakePeer, new_id, wait_paired
 
 pytestmark = pytest.mark.ros
 

@@ -232,11 +232,11 @@ def test_controller_measurement_1e308_does_not_latch_nan(executor, ros_context, 
     later step (until set_mode), nothing logged. Now the core rejects it (beyond the
     1 mm measurement range), the node counts it in the status and logs the reason, and
     every command before and after is finite."""
+    from loop_peers import FakePeer, new_id, wait_paired
     from rclpy.parameter import Parameter
 
     from agb_controller.controller_node import ControllerNode
     from agb_msgs.msg import ControllerStatus, ValveCommand
-    from loop_peers import FakePeer, new_id, wait_paired
     ctrl = ControllerNode(context=ros_context, parameter_overrides=[
         Parameter("status_every", value=1), Parameter("mode", value=mode)])
     plant = FakePeer(ros_context, "plant", upstream_role="controller", session=new_id())

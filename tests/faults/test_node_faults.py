@@ -19,12 +19,11 @@ import subprocess
 import sys
 
 import pytest
+from loop_peers import FakePeer, new_id, wait_paired
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
-from agb_msgs.msg import (DiscDisplacement, ImpactForce, PlantStatus, ValveCommand,
-                          ValveState)
-from loop_peers import FakePeer, new_id, wait_paired
+from agb_msgs.msg import DiscDisplacement, ImpactForce, PlantStatus, ValveCommand, ValveState
 
 pytestmark = pytest.mark.ros
 

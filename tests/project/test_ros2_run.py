@@ -70,8 +70,9 @@ def test_console_scripts_resolve():
 def test_ros2_run_plant_node_with_ros_args_publishes(executor, ros_context):
     """Start the plant through the ros2-run path with --ros-args (namespace,
     parameters) and receive its displacement messages in this process."""
-    from agb_msgs.msg import DiscDisplacement
     from rclpy.node import Node
+
+    from agb_msgs.msg import DiscDisplacement
 
     ns = f"/t{os.getpid()}"
     got = []

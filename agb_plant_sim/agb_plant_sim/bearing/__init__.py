@@ -8,6 +8,6 @@ Pure numpy/scipy core (no rclpy). See ``model.GasBearing`` for the public API,
 coefficient tables.
 """
 from .config import BearingConfig
-from .model import GasBearing, StaticResult, Equilibrium, Coefficients, INJECTORS, rpm_to_rad
+from .model import INJECTORS, Coefficients, Equilibrium, GasBearing, StaticResult, rpm_to_rad
 
 __all__ = ["GasBearing", "BearingConfig", "StaticResult", "Equilibrium", "Coefficients", "INJECTORS", "rpm_to_rad"]

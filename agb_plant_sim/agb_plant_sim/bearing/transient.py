@@ -40,10 +40,9 @@ film thickness never falls below ``min_gap`` while the contact model
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Any
-
-import math
 
 import numpy as np
 import scipy.sparse.linalg as spla

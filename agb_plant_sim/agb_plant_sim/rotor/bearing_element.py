@@ -16,9 +16,9 @@ mode to its own whirl frequency (``omega = Im lambda``) or may use ``omega = Ome
 """
 from __future__ import annotations
 
-from dataclasses import dataclass, field
 from abc import ABC, abstractmethod
 from collections.abc import Callable
+from dataclasses import dataclass, field
 
 import numpy as np
 

@@ -19,13 +19,14 @@ Public API
 """
 from __future__ import annotations
 
+from collections.abc import Iterable, Mapping
 from pathlib import Path
 from typing import Any
-from collections.abc import Iterable, Mapping
 
 import numpy as np
 
 from agb_common.params import Params, load
+
 from .assembly import RotorModel
 from .bearing_element import Bearing, LinearBearing
 from .bearing_support import BearingSupport

@@ -18,8 +18,8 @@ from typing import Any
 import numpy as np
 
 from agb_common.params import load
-from agb_tools.figures import save_figure
 from agb_tools.cli import Result, UserError
+from agb_tools.figures import save_figure
 
 
 def _floats(text, n=None, name="value"):

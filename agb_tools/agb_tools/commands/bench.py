@@ -10,7 +10,6 @@ out of the text.
 from __future__ import annotations
 
 import argparse
-
 import json
 import os
 import subprocess

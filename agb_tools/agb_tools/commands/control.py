@@ -33,8 +33,8 @@ from pathlib import Path
 
 import numpy as np
 
-from agb_tools.figures import save_figure
 from agb_tools.cli import Result, UserError
+from agb_tools.figures import save_figure
 
 
 def register(sub, common):
@@ -124,8 +124,8 @@ def register(sub, common):
 def cmd_frf(args) -> Result:
     import math
 
-    from agb_controller.frf import closed_loop_frf, p_controller_tf
     from agb_common.params import load
+    from agb_controller.frf import closed_loop_frf, p_controller_tf
 
     try:
         kps = [float(k) for k in args.kp.split(",") if k.strip()]
@@ -473,8 +473,8 @@ def _slim(a: dict) -> dict:
 def cmd_margins(args) -> Result:
     import sys
 
-    from agb_controller import margins as M
     from agb_common.params import load
+    from agb_controller import margins as M
 
     cp = load("agb_controller:controller", args.overrides)
     names = _controller_list(args.controllers)
@@ -607,8 +607,8 @@ def _margins_plot(path, d) -> str:
 def cmd_sensitivity(args) -> Result:
     import sys
 
-    from agb_controller import margins as M
     from agb_common.params import load
+    from agb_controller import margins as M
 
     cp = load("agb_controller:controller", args.overrides)
     names = _controller_list(args.controllers)
@@ -690,8 +690,8 @@ def _sensitivity_plot(path, d) -> str:
 
 
 def cmd_schedule(args) -> Result:
-    from agb_controller.scheduled_lqr import schedule_from_params
     from agb_common.params import ParamError, load
+    from agb_controller.scheduled_lqr import schedule_from_params
 
     cp = load("agb_controller:controller", args.overrides)
     try:

@@ -30,8 +30,8 @@ from pathlib import Path
 import numpy as np
 
 from agb_common.params import load
-from agb_tools.figures import save_figure
 from agb_tools.cli import Result, UserError
+from agb_tools.figures import save_figure
 
 
 def register(sub, common):
@@ -185,7 +185,7 @@ def run_bag(args) -> Result:
     from agb_identification.pipeline import identify_stream
     from agb_plant_sim.plant import PlantSimulation
     from agb_tools.bag import BagError
-    from agb_tools.impact_bag import onsets_from_response, read_impact_stream, refine_onsets, half_sine_force
+    from agb_tools.impact_bag import half_sine_force, onsets_from_response, read_impact_stream, refine_onsets
 
     idp = load("agb_identification:identification", args.id_overrides)
     plant_params = load("agb_plant_sim:plant", args.overrides)

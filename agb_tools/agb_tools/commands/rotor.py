@@ -16,8 +16,8 @@ from pathlib import Path
 
 import numpy as np
 
-from agb_tools.figures import save_figure
 from agb_tools.cli import Result, UserError
+from agb_tools.figures import save_figure
 
 RPM = 2 * np.pi / 60
 _COEFS = ("kxx", "kxy", "kyx", "kyy", "dxx", "dxy", "dyx", "dyy")
@@ -70,8 +70,8 @@ def _mre_bearing(args, p):
     """TableBearing of synchronous MRE coefficients over 0..top speed."""
     import math
 
-    from agb_plant_sim.bearing.table import coefficient_table
     from agb_common.params import load
+    from agb_plant_sim.bearing.table import coefficient_table
     from agb_plant_sim.rotor import TableBearing
     from agb_plant_sim.rotor.rig import build_rig, gas_bearing_static_load
 

@@ -236,6 +236,7 @@ def _parallel(job: dict, modes: list[str], jobs: int) -> list[dict]:
 def _journal_track(bag, ns: str) -> dict:
     """Journal position, contact force (peak per message) and speed at each bearing_state of a bag."""
     import numpy as np
+
     from agb_tools.bag import fields, read_bag
     rec = read_bag(bag, [f"{ns}/bearing_state", f"{ns}/speed"])
     bs = rec.get(f"{ns}/bearing_state", [])

@@ -14,7 +14,6 @@ to ``--out/calibration_<model>.json``.
 from __future__ import annotations
 
 import argparse
-
 import time
 
 from agb_tools.cli import Result, SubParsers, UserError

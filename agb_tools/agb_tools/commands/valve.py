@@ -10,8 +10,8 @@ from __future__ import annotations
 import numpy as np
 
 from agb_common.params import load
-from agb_tools.figures import save_figure
 from agb_tools.cli import Result
+from agb_tools.figures import save_figure
 
 
 def register(sub, common):
@@ -33,8 +33,13 @@ def register(sub, common):
 
 def loop(args) -> Result:
     from agb_plant_sim.piezo_valve import (
-        DiscretePD, PIHysteresis, ValveParams, hysteresis_width, literal_pd_matrix,
-        staircase_response)
+        DiscretePD,
+        PIHysteresis,
+        ValveParams,
+        hysteresis_width,
+        literal_pd_matrix,
+        staircase_response,
+    )
     from agb_tools.cli import UserError
 
     params = load("agb_plant_sim:valve", args.overrides)

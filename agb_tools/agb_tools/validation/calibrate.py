@@ -123,6 +123,7 @@ def _key(model, x):
 
 def calibrate(out: Path, model: str = "valve_housing", x0=None, max_nfev: int = 80) -> dict:
     import os
+
     from scipy.optimize import least_squares
 
     from agb_plant_sim.calibration import CALIBRATION_ENV

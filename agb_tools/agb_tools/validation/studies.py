@@ -321,16 +321,15 @@ def controllers() -> dict:
     ``pid_retuned`` (controller.yaml; NOT the thesis' gains) is evaluated
     like J4's PID for the scoreboard's non-thesis rows (split "retuned").
     """
+    from agb_common.params import load
     from agb_controller.design_model import design_model, full_model, modal_frequencies, zoh
     from agb_controller.frf import closed_loop_frf, lqr_controller_tf, p_controller_tf, pid_controller_tf
     from agb_controller.lqr import design_from_params, full_closed_loop_matrix
-    from agb_controller.root_locus import pd_matrix, pid_discrete_matrix, first_modes
-    from agb_common.params import load
+    from agb_controller.root_locus import first_modes, pd_matrix, pid_discrete_matrix
 
     cp = load("agb_controller:controller")
     ts = cp.float("sample_time")
     pids = {"pid": _pid_gains(cp, "pid"), "pid_retuned": _pid_gains(cp, "pid_retuned")}
-    pid = pids["pid"]
     q, curves = {}, {}
     # root locus (continuous, reduced design model as J4 Fig. 4)
     dm = design_model(8000.0, ts)
@@ -445,8 +444,8 @@ def closed_loop_time() -> dict:
       (NaN if the actuator saturated in that window);
     * run-up 1,000 -> 11,000 rpm at 4,000 rpm/s (J4 Fig. 9, lines 4588-4597):
       peak radial disc displacement against the 20 um limit."""
-    from agb_controller.pid import build_controller
     from agb_common.params import load
+    from agb_controller.pid import build_controller
     from agb_plant_sim.plant import PlantSimulation
 
     pp = load("agb_plant_sim:plant")
