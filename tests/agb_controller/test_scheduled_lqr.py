@@ -209,8 +209,10 @@ def test_disk_cache_gives_the_same_schedule(sched, tmp_path, monkeypatch):
     assert b.designs is None                                       # read from disk
     for k in ("F", "G", "C", "K", "Ki", "L"):
         np.testing.assert_array_equal(getattr(a, k), getattr(b, k))
-    # the same design point as in the full grid (its signs reached through another chain of
-    # alignments: K P solves the same Riccati equation, equal to round-off)
+    # the same design point as in the full grid; its modal basis is reached through another
+    # chain of sign alignments, and the ill-conditioned Riccati solve carries that round-off
+    # into K: measured 4e-7 relative on single entries, 5e-9 of max|K| (rtol 1e-5: a gain change
+    # far below any effect on the closed loop's poles, which the margins tests resolve to ~1e-3)
     np.testing.assert_allclose(a.K[1], sched.matrices(8000.0)["K"], rtol=1e-5, atol=1e-6 * np.abs(a.K[1]).max())
 
 
