@@ -73,8 +73,20 @@ def yaml_load(text: str) -> Any:
     object
         The document.
     """
-    return yaml.load(text, Loader=_Loader)
+    doc = _PARSED.get(text, _MISSING)
+    if doc is _MISSING:
+        doc = yaml.load(text, Loader=_Loader)
+        if len(_PARSED) >= _PARSED_MAX:
+            _PARSED.pop(next(iter(_PARSED)))        # the oldest entry
+        _PARSED[text] = doc
+    return copy.deepcopy(doc)       # a fresh document per call, as a parse gives
 
+
+#: parsed documents by their text (issue 10: a run-up's nodes load the same few files ~25
+#: times, PyYAML's pure-Python parser ~5-15 ms a file); each call gets a deep copy
+_PARSED: dict[str, Any] = {}
+_PARSED_MAX = 128
+_MISSING = object()
 
 _yaml_load = yaml_load
 

@@ -24,7 +24,6 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
-from scipy.optimize import brentq
 
 from .assembly import RotorModel
 from .modal import _result, modal
@@ -86,6 +85,9 @@ def critical_speeds(model: RotorModel, speeds_rpm, freq_hz, n_modes, bearings=No
 
 def _critical_speeds(model, speeds_rpm, freq_hz, n_modes, bearings, refine, order, method):
     """(crossings, number of reduced refinements redone on the full model)."""
+    # here, not at the top: scipy.optimize is ~0.2-0.4 s to import and every plant's rig
+    # imports this package (issue 10: the main job's start-up)
+    from scipy.optimize import brentq
     out = []
     g = freq_hz - order * speeds_rpm[:, None] / 60.0
     bl = model.bearings if bearings is None else bearings

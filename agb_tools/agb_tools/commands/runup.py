@@ -198,36 +198,102 @@ def _jobs(arg: str, n_modes: int) -> int:
     return min(n, n_modes)
 
 
+#: relative cost of a mode's run-up (its stepping and start-up, measured on the main job's
+#: profile): --jobs hands the workers the dearest first, so the last one to finish is a short one
+#: (J4's PID runs on the rails with touchdowns: ~1.6x the CPU per step of off / pid_retuned)
+_COST = {"pid": 1.6, "p": 1.6, "lqr_scheduled": 1.3, "lqr": 1.2, "pid_retuned": 1.0, "off": 1.0}
+
+_WORKER = {"interrupted": False}
+
+
 def _isolated(job: dict, mode: str) -> dict:
     """A worker of ``--jobs``: the run-up's nodes discover nobody outside this process
     (ROS_AUTOMATIC_DISCOVERY_RANGE=OFF; the nodes of one process still meet), so runs of
     the same namespace in parallel processes do not hear each other. An interrupted run
-    (its bag closed by run_runup) comes back as ``{"interrupted": mode}``."""
+    (its bag closed by run_runup) comes back as ``{"interrupted": mode}``, and so does
+    every later mode given to this worker (not started)."""
     os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "OFF"
     # no shared-memory transport: nothing to share outside the process, and parallel workers
     # would race for the same Fast DDS port lock (an error line each, then another port)
     os.environ.setdefault("FASTDDS_BUILTIN_TRANSPORTS", "UDPv4")
+    if _WORKER["interrupted"]:
+        return {"interrupted": mode}
     try:
         return _one_mode(job, mode)
     except KeyboardInterrupt:
+        _WORKER["interrupted"] = True
         return {"interrupted": mode}
 
 
-def _parallel(job: dict, modes: list[str], jobs: int) -> list[dict]:
-    """The modes' run-ups in ``jobs`` worker processes (forked after the imports, so those
-    are done once), results in the order of ``modes``. Ctrl-C reaches the workers too (one
-    process group): each closes its bag, and the command stops as interrupted."""
-    import multiprocessing as mp
-
-    # what every worker needs, imported before the fork
+def _warm(job: dict, modes: list[str]) -> None:
+    """What every worker would build the same way, built once before the fork (the workers
+    inherit it): the imports, the plant's rig, its discretised operators and compiled kernels
+    (memoised in-process on the parameters' digests, fe_plant.py), the valves' kernel, each
+    mode's controller class, the bag typestore and matplotlib. Nothing of a run is made
+    here: every node is still constructed in its worker, from its own parameters."""
     import agb_tools.analysis
-    import agb_tools.figures
     import agb_tools.runup  # noqa: F401
     from agb_controller import controller_node  # noqa: F401
+    from agb_controller.pid import build_controller
     from agb_plant_sim import plant_node, valve_node  # noqa: F401
+    from agb_plant_sim.plant import PlantSimulation
     from agb_tools import recorder_node, runup_node  # noqa: F401
-    with mp.get_context("fork").Pool(jobs, maxtasksperchild=1) as pool:
-        out = [p.get() for p in [pool.apply_async(_isolated, (job, m)) for m in modes]]
+    from agb_tools.bag import typestore
+    from agb_tools.plotting import pyplot
+    args = job["args"]
+    PlantSimulation(load("agb_plant_sim:plant", args.overrides))
+    ctrl = load("agb_controller:controller", args.controller_overrides)
+    for m in dict.fromkeys(modes):
+        build_controller(m, ctrl)
+    typestore()
+    pyplot()
+    _warm_ros()
+
+
+def _warm_ros() -> None:
+    """The ROS side of :func:`_warm`: every message and service type's C type support (a
+    dlopen per type the first time a node of the process makes a publisher, subscription or
+    service with it), and the caches the rclpy logger's caller lookup fills on its first call
+    (``inspect`` walks every loaded module; each node file's lines are read once). No context
+    is made: nothing of DDS runs before the fork."""
+    import inspect
+    import linecache
+
+    import agb_msgs.msg
+    import agb_msgs.srv
+    from rclpy.type_support import check_for_type_support
+
+    from agb_common import loop_link
+    from agb_common.ros_common import message_type
+    from agb_controller import controller_node
+    from agb_plant_sim import plant_node, valve_node
+    from agb_tools import recorder_node, runup, runup_node
+    types = [message_type(t) for t in runup.RECORDED.values()]
+    types += [getattr(mod, n) for mod in (agb_msgs.msg, agb_msgs.srv) for n in dir(mod) if n[:1].isupper()]
+    from rosgraph_msgs.msg import Clock
+    for cls in [*types, Clock]:
+        try:
+            check_for_type_support(cls)
+        except Exception:        # noqa: BLE001 - a warm-up only: the node will say what is wrong
+            pass
+    inspect.getframeinfo(inspect.currentframe())
+    for mod in (plant_node, valve_node, controller_node, recorder_node, runup_node, runup, loop_link):
+        linecache.getlines(mod.__file__)
+
+
+def _parallel(job: dict, modes: list[str], jobs: int) -> list[dict]:
+    """The modes' run-ups in ``jobs`` worker processes (forked after :func:`_warm`, so the
+    imports and the plant's model are done once; each worker takes the next mode when it is
+    done with one, the dearest first, :data:`_COST`), results in the order of ``modes``.
+    Ctrl-C reaches the workers too (one process group): each closes its bag, and the
+    command stops as interrupted."""
+    import multiprocessing as mp
+
+    _warm(job, modes)
+    order = sorted(range(len(modes)), key=lambda i: -_COST.get(modes[i], 1.0))    # stable: ties keep --modes
+    with mp.get_context("fork").Pool(jobs) as pool:
+        pending = {i: pool.apply_async(_isolated, (job, modes[i])) for i in order}
+        out = [pending[i].get() for i in range(len(modes))]
     if any("interrupted" in o for o in out):
         raise KeyboardInterrupt
     return out
