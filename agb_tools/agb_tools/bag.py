@@ -439,6 +439,126 @@ def recover(path: str | Path) -> dict:
 
 # -- reading -----------------------------------------------------------------------------------
 
+class _McapIndex:
+    """The messages of an indexed MCAP file with uncompressed chunks, read from its summary's
+    chunk indexes (issue 10: the main job reads each run-up's bag after the run). Order: as
+    rosbags' McapReader gives them -- each chunk's messages stably sorted by log time, the
+    chunks merged by (log time, chunk offset) -- i.e. a stable sort of the file by log time.
+    :meth:`open` gives None for anything else (compressed chunks, no summary, a bad footer),
+    and the caller reads with rosbags."""
+
+    _CHUNK_INDEX = struct.Struct("<QQQQ")
+    _REC = struct.Struct("<BQ")             # opcode, record length
+    _MSG = struct.Struct("<HIQ")            # a message's channel, sequence, log time
+
+    def __init__(self, path: Path, channels: dict[int, str], chunks: list[tuple[int, int, int, int]]):
+        self.path, self.channels, self.chunks = path, channels, chunks     # chunks: (t0, t1, start, length)
+
+    @classmethod
+    def open(cls, path: Path) -> _McapIndex | None:
+        from agb_tools.mcap_file import MAGIC, OP_CHANNEL, OP_CHUNK_INDEX, OP_FOOTER
+        u32, u64 = struct.Struct("<I"), struct.Struct("<Q")
+        try:
+            with open(path, "rb") as f:
+                size = f.seek(0, 2)
+                if size < 8 + 37:
+                    return None
+                f.seek(size - 37)
+                tail = f.read(37)
+                if tail[-8:] != MAGIC or tail[0] != OP_FOOTER:
+                    return None
+                summary_start, offsets_start = struct.unpack_from("<QQ", tail, 9)
+                if not 8 <= summary_start <= size - 37:
+                    return None
+                f.seek(summary_start)
+                end = offsets_start if summary_start < offsets_start <= size - 37 else size - 37
+                summary = f.read(end - summary_start)
+        except OSError:
+            return None
+        channels: dict[int, str] = {}
+        chunks = []
+        pos, n = 0, len(summary)
+        try:
+            while pos + 9 <= n:
+                op, length = summary[pos], u64.unpack_from(summary, pos + 1)[0]
+                body = pos + 9
+                if op == OP_CHANNEL:
+                    cid = struct.unpack_from("<H", summary, body)[0]
+                    k = u32.unpack_from(summary, body + 4)[0]
+                    channels[cid] = summary[body + 8:body + 8 + k].decode()
+                elif op == OP_CHUNK_INDEX:
+                    t0, t1, start, clen = cls._CHUNK_INDEX.unpack_from(summary, body)
+                    p = body + 32
+                    p += 4 + u32.unpack_from(summary, p)[0] + 8      # message index offsets, their length
+                    k = u32.unpack_from(summary, p)[0]
+                    if k:                                          # compressed: rosbags decompresses
+                        return None
+                    chunks.append((t0, t1, start, clen))
+                pos = body + length
+        except (struct.error, UnicodeDecodeError):
+            return None
+        if not channels:
+            return None
+        chunks.sort(key=lambda c: c[2])
+        return cls(path, channels, chunks)
+
+    def topics(self) -> set[str]:
+        return set(self.channels.values())
+
+    def _chunk(self, f, start: int, length: int, want: dict[int, str]) -> list[tuple[int, str, bytes]]:
+        """(log time, topic, data) of the wanted channels in one chunk, stably sorted by log time."""
+        import zlib
+        f.seek(start)
+        rec = f.read(length)
+        if len(rec) != length or rec[0] != 0x06:
+            raise BagError(f"{self.path}: chunk at {start} cut or not a chunk record")
+        crc = struct.unpack_from("<I", rec, 9 + 24)[0]
+        k = struct.unpack_from("<I", rec, 9 + 28)[0]
+        p = 9 + 32 + k
+        rlen = struct.unpack_from("<Q", rec, p)[0]
+        records = rec[p + 8:p + 8 + rlen]
+        if len(records) != rlen or (crc and zlib.crc32(records) != crc):
+            raise BagError(f"{self.path}: chunk at {start}: checksum mismatch or cut")
+        out, rec_head, msg_head = [], self._REC.unpack_from, self._MSG.unpack_from
+        pos, ordered, last = 0, True, -1
+        while pos + 9 <= rlen:
+            op, ln = rec_head(records, pos)
+            if op == 0x05:                                 # message: channel, sequence, log time, ...
+                cid, _, t = msg_head(records, pos + 9)
+                topic = want.get(cid)
+                if topic is not None:
+                    out.append((t, topic, records[pos + 31:pos + 9 + ln]))
+                    if t < last:
+                        ordered = False
+                    last = t
+            pos += 9 + ln
+        if not ordered:
+            out.sort(key=lambda m: m[0])                   # stable: ties keep the file order
+        return out
+
+    def messages(self, topics: set[str]) -> Iterator[tuple[str, int, bytes]]:
+        want = {cid: t for cid, t in self.channels.items() if t in topics}
+        if not want:
+            return
+        with open(self.path, "rb") as f:
+            if all(a[1] <= b[0] for a, b in zip(self.chunks, self.chunks[1:])):
+                # chunks in time order (a writer's file): chunk after chunk is the merge
+                for _, _, start, length in self.chunks:
+                    for t, topic, data in self._chunk(f, start, length, want):
+                        yield topic, t, data
+                return
+            import heapq
+
+            def source(t0, start, length):
+                yield t0, 0, None, None                    # read the chunk when the merge gets here
+                for t, topic, data in self._chunk(f, start, length, want):
+                    yield t, start, topic, data
+            for t, _, topic, data in heapq.merge(*(source(t0, start, length) for t0, _, start, length
+                                                   in self.chunks), key=lambda m: (m[0], m[1])):
+                if topic is not None:
+                    yield topic, t, data
+
+
 class BagReader:
     """A complete bag opened with rosbags' AnyReader; the typestore comes from
     the definitions embedded in the bag (no agb_msgs needed)."""
@@ -463,12 +583,24 @@ class BagReader:
         self.start_ns = self._r.start_time if sum(self.counts.values()) else 0
         meta = yaml.safe_load((self.path / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
         self.custom = meta.get("custom_data") or {}
+        files = meta.get("relative_file_paths") or []
+        self._mcap_path = (self.path / files[0] if len(files) == 1 and str(files[0]).endswith(".mcap")
+                           and not meta.get("compression_format") else None)
+        self._index: _McapIndex | None | bool = False          # False: not looked at yet
 
     def messages(self, topics: Iterable[str] | None = None) -> Iterator[tuple[str, int, bytes]]:
-        """(topic, t_ns, raw CDR) in time order."""
+        """(topic, t_ns, raw CDR) in time order (rosbags' order: by log time, ties in file
+        order). An indexed single-file MCAP bag with uncompressed chunks (what BagWriter and
+        recover write) is read by :class:`_McapIndex`, ~5x cheaper per message than rosbags'
+        reader and in the same order; any other bag through rosbags."""
         want = None if topics is None else set(topics)
         conns = [c for c in self.connections if want is None or c.topic in want]
         if not conns:
+            return
+        if self._index is False:
+            self._index = _McapIndex.open(self._mcap_path) if self._mcap_path is not None else None
+        if self._index is not None and self._index.topics() >= {c.topic for c in self.connections}:
+            yield from self._index.messages({c.topic for c in conns})
             return
         for c, t, raw in self._r.messages(connections=conns):
             yield c.topic, t, raw

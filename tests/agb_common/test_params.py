@@ -67,3 +67,24 @@ def test_cli_json_output():
     assert r.returncode == 0, r.stderr
     doc = json.loads(r.stdout)
     assert doc["params"]["pid"]["kp"] == [1.0, 2.0]
+
+
+def test_parsed_yaml_is_memoised_by_text_and_each_call_gets_its_own_copy(tmp_path):
+    """Issue 10: yaml_load keeps the parsed document of a text (a run-up's nodes load the
+    same files ~25 times): a caller changing its document changes nobody else's, and a
+    changed file is parsed anew."""
+    from agb_common import params as P
+    text = "a:\n  b: [1, 2.5e-6]\n  c: {d: x}\n"
+    one, two = P.yaml_load(text), P.yaml_load(text)
+    assert one == two == {"a": {"b": [1, 2.5e-6], "c": {"d": "x"}}} and one is not two
+    one["a"]["b"].append(3)
+    one["a"]["c"]["d"] = "changed"
+    assert P.yaml_load(text) == {"a": {"b": [1, 2.5e-6], "c": {"d": "x"}}}
+    f = tmp_path / "p.yaml"
+    f.write_text("s:\n  v: 1.0\n")
+    assert load(str(f)).float("s.v") == 1.0
+    f.write_text("s:\n  v: 2.0\n")
+    assert load(str(f)).float("s.v") == 2.0
+    for i in range(P._PARSED_MAX + 10):                 # bounded
+        P.yaml_load(f"k: {i}\n")
+    assert len(P._PARSED) <= P._PARSED_MAX

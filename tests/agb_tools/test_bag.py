@@ -281,3 +281,54 @@ def test_bag_commands(tmp_path, capsys):
     assert main(["bag", "info", str(tmp_path / "nope")]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "not a bag folder" in err
+
+
+def _rosbags_messages(bag, topics=None):
+    """(topic, t, raw) as rosbags' own reader gives them (BagReader's fallback path)."""
+    with BagReader(bag) as r:
+        conns = [c for c in r.connections if topics is None or c.topic in topics]
+        return [(c.topic, t, bytes(raw)) for c, t, raw in r._r.messages(connections=conns)]
+
+
+@pytest.mark.parametrize("times", ["in order", "ties and steps back", "chunks overlap in time"])
+def test_bag_reader_reads_the_mcap_index_in_rosbags_order(tmp_path, times):
+    """Issue 10: BagReader.messages reads a BagWriter bag from its MCAP chunk index itself
+    (not through rosbags), giving the same (topic, time, bytes) sequence as rosbags' reader:
+    a stable sort of the file by log time, also when a chunk steps back in time, when
+    messages share a time stamp and when chunks overlap in time (the heap-merge path)."""
+    ts = typestore()
+    w = BagWriter(tmp_path / "b", {"/a/displacement": DISP, "/a/speed": SPEED}, chunk_bytes=2_000)
+    rng = np.random.default_rng(3)
+    for k in range(400):
+        t = k * 200_000
+        if times == "ties and steps back":
+            t = 1_000_000 + (k // 3) * 200_000 - (400_000 if k % 17 == 5 else 0)
+        elif times == "chunks overlap in time":
+            t = int(rng.integers(0, 40)) * 1_000_000
+        w.write("/a/speed", t, _raw(ts, SPEED, k, omega=300.0, angle=0.1 * k))
+        w.write("/a/displacement", t, _raw(ts, DISP, k, x=1e-6 * k, y=-2e-6))
+    w.close()
+    with BagReader(tmp_path / "b") as r:
+        got = [(topic, t, bytes(raw)) for topic, t, raw in r.messages()]
+        one = [(topic, t, bytes(raw)) for topic, t, raw in r.messages(["/a/speed"])]
+        assert r._index is not None and len(r._index.chunks) > 20           # the index path was taken
+    assert got == _rosbags_messages(tmp_path / "b") and len(got) == 800
+    assert one == _rosbags_messages(tmp_path / "b", {"/a/speed"}) and len(one) == 400
+
+
+def test_bag_reader_falls_back_to_rosbags_without_an_index(tmp_path, monkeypatch):
+    """A file whose summary the index reader does not take (here: a cut footer) is read by
+    rosbags, with the same result."""
+    from agb_tools import bag as bagmod
+    _write(tmp_path / "b", range(50)).close()
+    (f,) = (tmp_path / "b").glob("*.mcap")
+    assert bagmod._McapIndex.open(f) is not None
+    data = f.read_bytes()
+    bad = tmp_path / "bad.mcap"
+    bad.write_bytes(data[:-3] + b"xyz")                     # the magic after the footer spoilt
+    assert bagmod._McapIndex.open(bad) is None
+    monkeypatch.setattr(bagmod._McapIndex, "open", classmethod(lambda cls, path: None))
+    with BagReader(tmp_path / "b") as r:
+        got = [(topic, t, bytes(raw)) for topic, t, raw in r.messages()]
+        assert r._index is None
+    assert got == _rosbags_messages(tmp_path / "b") and len(got) == 100

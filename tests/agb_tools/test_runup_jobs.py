@@ -20,7 +20,7 @@ _ENV = dict(os.environ, OMP_NUM_THREADS="1", OPENBLAS_NUM_THREADS="1", MKL_NUM_T
 
 
 def _runup(out, *extra):
-    return subprocess.run([sys.executable, "-m", "agb_tools.cli", "runup", "--modes", "lqr,off", *PROFILE,
+    return subprocess.run([sys.executable, "-m", "agb_tools.cli", "runup", "--modes", "lqr,off,pid_retuned", *PROFILE,
                            "--out", str(out), "--json", *extra], capture_output=True, text=True, timeout=600,
                           env=_ENV)
 
@@ -34,11 +34,13 @@ def _loop(bag):
 
 @pytest.mark.slow
 def test_parallel_runups_record_the_same_bags_as_one_after_the_other(tmp_path):
+    # three modes on two workers: one worker runs two run-ups one after the other (workers are
+    # reused, forked after the warm-up of commands/runup.py's _warm)
     par, seq = _runup(tmp_path / "par", "--jobs", "2"), _runup(tmp_path / "seq")
     assert par.returncode == 0 and seq.returncode == 0, par.stderr[-2000:] + seq.stderr[-2000:]
     dp, ds = json.loads(par.stdout), json.loads(seq.stdout)
-    assert list(dp["modes"]) == list(ds["modes"]) == ["lqr", "off"]           # the order of --modes
-    for mode in ("lqr", "off"):
+    assert list(dp["modes"]) == list(ds["modes"]) == ["lqr", "off", "pid_retuned"]   # the order of --modes
+    for mode in ("lqr", "off", "pid_retuned"):
         bag = tmp_path / "par" / "bags" / f"runup_{mode}"
         info = bag_info(bag)
         assert info["complete"] and info["lost_samples"] == 0 and info["repeated_samples"] == 0, info["status"]
@@ -46,6 +48,9 @@ def test_parallel_runups_record_the_same_bags_as_one_after_the_other(tmp_path):
         assert dp["modes"][mode]["peak_radial_m"] == ds["modes"][mode]["peak_radial_m"]
         assert dp["modes"][mode]["foreign_messages"] == 0
         assert _loop(bag) == _loop(tmp_path / "seq" / "bags" / f"runup_{mode}")
+        for key in ("peak_rpm", "sync_1x_at_7000rpm_m", "waterfall_1x_energy_share", "command_on_rail_fraction",
+                    "bag_samples"):
+            assert dp["modes"][mode][key] == ds["modes"][mode][key], key
     assert (tmp_path / "par" / "runup_envelope.png").stat().st_size > 10_000
 
 

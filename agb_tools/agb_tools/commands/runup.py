@@ -259,10 +259,10 @@ def _warm_ros() -> None:
     import inspect
     import linecache
 
-    import agb_msgs.msg
-    import agb_msgs.srv
     from rclpy.type_support import check_for_type_support
 
+    import agb_msgs.msg
+    import agb_msgs.srv
     from agb_common import loop_link
     from agb_common.ros_common import message_type
     from agb_controller import controller_node
@@ -274,7 +274,7 @@ def _warm_ros() -> None:
     for cls in [*types, Clock]:
         try:
             check_for_type_support(cls)
-        except Exception:        # noqa: BLE001 - a warm-up only: the node will say what is wrong
+        except Exception:        # a warm-up only: the node will say what is wrong
             pass
     inspect.getframeinfo(inspect.currentframe())
     for mod in (plant_node, valve_node, controller_node, recorder_node, runup_node, runup, loop_link):
