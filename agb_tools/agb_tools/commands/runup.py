@@ -89,8 +89,14 @@ def run(args) -> Result:
     job = {"args": args, "ns": ns, "ulim": ulim, "has_contact": has_contact,
            "clearance": clearance if has_contact else None}
     jobs = _jobs(args.jobs, len(modes))
+
+    def envelope(curves: dict) -> str:
+        return runup_envelope_figure(curves, limit, args.out / "runup_envelope.png",
+                                     f"Run-up {args.start_rpm:.0f}-{args.end_rpm:.0f} rpm at {args.rate:.0f} "
+                                     f"rpm/s (plant model: {plant.str('model')})")
+    fig = None
     if jobs > 1:
-        done = _parallel(job, modes, jobs)
+        done, fig = _parallel(job, modes, jobs, envelope)
     else:
         done = [_one_mode(job, m) for m in modes]
     for mode, one in zip(modes, done):
@@ -99,9 +105,8 @@ def run(args) -> Result:
         lines.extend(one["lines"])
         if has_contact:
             tracks[mode] = one["track"]
-    fig = runup_envelope_figure(curves, limit, args.out / "runup_envelope.png",
-                                f"Run-up {args.start_rpm:.0f}-{args.end_rpm:.0f} rpm at {args.rate:.0f} rpm/s "
-                                f"(plant model: {plant.str('model')})")
+    if fig is None:
+        fig = envelope(curves)
     if has_contact:
         from agb_tools.figures import touchdown_figure
         figs.append(touchdown_figure(tracks, clearance, args.out / "runup_touchdown.png",
@@ -147,6 +152,8 @@ def _one_mode(job: dict, mode: str) -> dict:
     # post-run analysis streamed over the bag (bounded memory; `agb analyze --bag` is the same)
     an = analyze_runup(bag, namespace=ns, wf_window=0.1)
     env, sync, wf, summ = an.envelope, an.sync, an.waterfall, an.summary()
+    if _WORKER["curves"] is not None:          # --jobs: the parent draws the envelope meanwhile
+        _WORKER["curves"].put((mode, {"envelope": env, "sync": sync}))
     figure = waterfall_figure(wf, args.out / f"waterfall_{mode}.png",
                               f"Waterfall, vertical disc displacement, controller {mode}")
     share_1x = summ["waterfall_1x_energy_share"]
@@ -203,7 +210,9 @@ def _jobs(arg: str, n_modes: int) -> int:
 #: (J4's PID runs on the rails with touchdowns: ~1.6x the CPU per step of off / pid_retuned)
 _COST = {"pid": 1.6, "p": 1.6, "lqr_scheduled": 1.3, "lqr": 1.2, "pid_retuned": 1.0, "off": 1.0}
 
-_WORKER = {"interrupted": False}
+#: a worker's state: interrupted (later modes are not started); the queue on which it hands the
+#: parent each mode's curves as soon as they are analysed (before its figures)
+_WORKER: dict = {"interrupted": False, "curves": None}
 
 
 def _isolated(job: dict, mode: str) -> dict:
@@ -281,22 +290,51 @@ def _warm_ros() -> None:
         linecache.getlines(mod.__file__)
 
 
-def _parallel(job: dict, modes: list[str], jobs: int) -> list[dict]:
+def _parallel(job: dict, modes: list[str], jobs: int, envelope=None) -> tuple[list[dict], str | None]:
     """The modes' run-ups in ``jobs`` worker processes (forked after :func:`_warm`, so the
     imports and the plant's model are done once; each worker takes the next mode when it is
     done with one, the dearest first, :data:`_COST`), results in the order of ``modes``.
-    Ctrl-C reaches the workers too (one process group): each closes its bag, and the
-    command stops as interrupted."""
+    Each worker hands over a mode's curves as soon as they are analysed: once every mode's
+    are in, ``envelope(curves)`` (curves in the order of ``modes``) draws the envelope figure
+    in this process while the last worker still draws its waterfall; returns (results, what
+    ``envelope`` gave or None). Ctrl-C reaches the workers too (one process group): each
+    closes its bag, and the command stops as interrupted."""
     import multiprocessing as mp
+    import queue
 
     _warm(job, modes)
     order = sorted(range(len(modes)), key=lambda i: -_COST.get(modes[i], 1.0))    # stable: ties keep --modes
-    with mp.get_context("fork").Pool(jobs) as pool:
-        pending = {i: pool.apply_async(_isolated, (job, modes[i])) for i in order}
-        out = [pending[i].get() for i in range(len(modes))]
+    ctx = mp.get_context("fork")
+    curves_q = ctx.Queue() if envelope is not None else None
+    _WORKER["curves"] = curves_q
+    fig = None
+    try:
+        with ctx.Pool(jobs) as pool:
+            pending = {i: pool.apply_async(_isolated, (job, modes[i])) for i in order}
+            if curves_q is not None:
+                got: dict = {}
+                while len(got) < len(modes) and not all(r.ready() for r in pending.values()):
+                    try:
+                        mode, c = curves_q.get(timeout=0.05)
+                    except queue.Empty:
+                        continue
+                    got[mode] = c
+                while len(got) < len(modes):                  # all done: what is still queued
+                    try:
+                        mode, c = curves_q.get(timeout=0.2)
+                    except queue.Empty:
+                        break
+                    got[mode] = c
+                if len(got) == len(modes):
+                    fig = envelope({m: got[m] for m in modes})
+            out = [pending[i].get() for i in range(len(modes))]
+    finally:
+        _WORKER["curves"] = None
+        if curves_q is not None:
+            curves_q.close()
     if any("interrupted" in o for o in out):
         raise KeyboardInterrupt
-    return out
+    return out, fig
 
 
 def _journal_track(bag, ns: str) -> dict:
