@@ -61,3 +61,35 @@ def test_bad_jobs_is_one_line(tmp_path, extra, why):
     r = subprocess.run([sys.executable, "-m", "agb_tools.cli", "runup", "--modes", "off,pid", "--out",
                         str(tmp_path), *extra], capture_output=True, text=True, timeout=120, env=_ENV)
     assert r.returncode == 2 and why in r.stderr and "Traceback" not in r.stderr, r.stderr
+
+
+@pytest.mark.parametrize("to_group", [True, False], ids=["ctrl-c to the process group", "sigint to agb only"])
+def test_ctrl_c_stops_every_worker_and_leaves_complete_bags(tmp_path, to_group):
+    """Ctrl-C during `agb runup --jobs 2` (three modes: a worker would take a second): the
+    command stops with status 130 and one line, no mode is started after it, the bags of the
+    run-ups that were running are closed and complete, and no worker is left behind (the
+    workers are reused, so they must be let go, not only signalled)."""
+    import signal
+    import time
+    proc = subprocess.Popen([sys.executable, "-m", "agb_tools.cli", "runup", "--modes", "lqr,off,pid_retuned",
+                             "--jobs", "2", "--quiet", "--out", str(tmp_path)], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True, env=_ENV, start_new_session=True)
+    bags = tmp_path / "bags"
+    deadline = time.monotonic() + 180
+    # wait on the bags' size, not on the clock (a loaded machine may take seconds to start)
+    while time.monotonic() < deadline and proc.poll() is None and \
+            sum(f.stat().st_size for f in bags.glob("runup_*/*.mcap")) < 600_000:
+        time.sleep(0.05)
+    (os.killpg if to_group else os.kill)(proc.pid, signal.SIGINT)
+    try:
+        out, err = proc.communicate(timeout=120)
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+    assert proc.returncode == 130, err[-2000:]
+    assert "interrupted" in err and "Traceback" not in err, err[-2000:]
+    started = sorted(p.name for p in bags.glob("runup_*"))
+    assert started and "runup_pid_retuned" not in started, started          # not started after the stop
+    for name in started:
+        info = bag_info(bags / name)
+        assert info["complete"] and info["lost_samples"] == 0, info["status"]

@@ -154,6 +154,9 @@ def _one_mode(job: dict, mode: str) -> dict:
     env, sync, wf, summ = an.envelope, an.sync, an.waterfall, an.summary()
     if _WORKER["curves"] is not None:          # --jobs: the parent draws the envelope meanwhile
         _WORKER["curves"].put((mode, {"envelope": env, "sync": sync}))
+        # the parent reads every mode's curves before it lets the workers go; after a Ctrl-C
+        # it may not, and a worker must not wait at its exit for a reader that is gone
+        _WORKER["curves"].cancel_join_thread()
     figure = waterfall_figure(wf, args.out / f"waterfall_{mode}.png",
                               f"Waterfall, vertical disc displacement, controller {mode}")
     share_1x = summ["waterfall_1x_energy_share"]
@@ -210,28 +213,40 @@ def _jobs(arg: str, n_modes: int) -> int:
 #: (J4's PID runs on the rails with touchdowns: ~1.6x the CPU per step of off / pid_retuned)
 _COST = {"pid": 1.6, "p": 1.6, "lqr_scheduled": 1.3, "lqr": 1.2, "pid_retuned": 1.0, "off": 1.0}
 
-#: a worker's state: interrupted (later modes are not started); the queue on which it hands the
-#: parent each mode's curves as soon as they are analysed (before its figures)
-_WORKER: dict = {"interrupted": False, "curves": None}
+#: a worker's state: the event the parent sets on Ctrl-C (a mode not started yet is not
+#: started); the queue on which it hands the parent each mode's curves as soon as they are
+#: analysed (before its figures)
+_WORKER: dict = {"stop": None, "curves": None}
+
+
+def _worker_init() -> None:
+    """A ``--jobs`` worker between run-ups ignores SIGINT (a run-up catches it while it runs,
+    run_runup's _StopOnSignal, and closes its bag); the parent stops it (module doc of
+    :func:`_parallel`)."""
+    import signal
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
 def _isolated(job: dict, mode: str) -> dict:
     """A worker of ``--jobs``: the run-up's nodes discover nobody outside this process
     (ROS_AUTOMATIC_DISCOVERY_RANGE=OFF; the nodes of one process still meet), so runs of
     the same namespace in parallel processes do not hear each other. An interrupted run
-    (its bag closed by run_runup) comes back as ``{"interrupted": mode}``, and so does
-    every later mode given to this worker (not started)."""
+    (its bag closed by run_runup) comes back as ``{"interrupted": mode}``, and so does a
+    mode not started before the parent's stop."""
+    import signal
     os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "OFF"
     # no shared-memory transport: nothing to share outside the process, and parallel workers
     # would race for the same Fast DDS port lock (an error line each, then another port)
     os.environ.setdefault("FASTDDS_BUILTIN_TRANSPORTS", "UDPv4")
-    if _WORKER["interrupted"]:
+    stop = _WORKER["stop"]
+    if stop is not None and stop.is_set():
         return {"interrupted": mode}
     try:
         return _one_mode(job, mode)
     except KeyboardInterrupt:
-        _WORKER["interrupted"] = True
         return {"interrupted": mode}
+    finally:
+        signal.signal(signal.SIGINT, signal.SIG_IGN)       # idle again (rclpy may have set its own)
 
 
 def _warm(job: dict, modes: list[str]) -> None:
@@ -297,20 +312,27 @@ def _parallel(job: dict, modes: list[str], jobs: int, envelope=None) -> tuple[li
     Each worker hands over a mode's curves as soon as they are analysed: once every mode's
     are in, ``envelope(curves)`` (curves in the order of ``modes``) draws the envelope figure
     in this process while the last worker still draws its waterfall; returns (results, what
-    ``envelope`` gave or None). Ctrl-C reaches the workers too (one process group): each
-    closes its bag, and the command stops as interrupted."""
+    ``envelope`` gave or None).
+
+    Ctrl-C (SIGINT to the process group, or to this process alone): this process sets the
+    stop event (no mode is started after it) and passes SIGINT on to the workers; a run-up
+    that is running stops and closes its bag, one in its analysis finishes it; the workers
+    then leave as after a normal end, and the command stops as interrupted."""
     import multiprocessing as mp
     import queue
+    import signal
 
     _warm(job, modes)
     order = sorted(range(len(modes)), key=lambda i: -_COST.get(modes[i], 1.0))    # stable: ties keep --modes
     ctx = mp.get_context("fork")
     curves_q = ctx.Queue() if envelope is not None else None
-    _WORKER["curves"] = curves_q
-    fig = None
+    stop = ctx.Event()
+    _WORKER.update(stop=stop, curves=curves_q)
+    fig, out = None, []
+    pool = ctx.Pool(jobs, initializer=_worker_init)
     try:
-        with ctx.Pool(jobs) as pool:
-            pending = {i: pool.apply_async(_isolated, (job, modes[i])) for i in order}
+        pending = {i: pool.apply_async(_isolated, (job, modes[i])) for i in order}
+        try:
             if curves_q is not None:
                 got: dict = {}
                 while len(got) < len(modes) and not all(r.ready() for r in pending.values()):
@@ -328,8 +350,22 @@ def _parallel(job: dict, modes: list[str], jobs: int, envelope=None) -> tuple[li
                 if len(got) == len(modes):
                     fig = envelope({m: got[m] for m in modes})
             out = [pending[i].get() for i in range(len(modes))]
+        except KeyboardInterrupt:
+            old = signal.signal(signal.SIGINT, signal.SIG_IGN)     # a second Ctrl-C: the same
+            try:
+                stop.set()
+                for w in list(getattr(pool, "_pool", [])):
+                    if w.pid is not None and w.exitcode is None:
+                        os.kill(w.pid, signal.SIGINT)
+                out = [pending[i].get() for i in range(len(modes))]
+            finally:
+                signal.signal(signal.SIGINT, old)
+            out.append({"interrupted": True})
+        pool.close()
+        pool.join()
     finally:
-        _WORKER["curves"] = None
+        pool.terminate()
+        _WORKER.update(stop=None, curves=None)
         if curves_q is not None:
             curves_q.close()
     if any("interrupted" in o for o in out):
