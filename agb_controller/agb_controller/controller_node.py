@@ -13,8 +13,11 @@
   Served only for the paired run-up node or a sender in ``allowed_callers``;
   with a loop key only for requests signed with it, and the parameter is then
   read-only from outside (loop_link.CallGuard, README threat model);
-* subscribes ``speed`` (agb_msgs/RotorSpeed) of its plant: the measured speed
-  schedules ``lqr_scheduled`` (scheduled_lqr.py).
+* subscribes ``speed`` (agb_msgs/RotorSpeed) of its plant once a mode that uses
+  it is in force: the measured speed schedules ``lqr_scheduled``
+  (scheduled_lqr.py); the other modes do not read it, and a subscription is a
+  delivery per step (issue 10), so none is made for them (made at the switch to
+  ``lqr_scheduled``, kept after).
 
 A measurement of a new step updates the controller; one of the step already
 answered (a duplicate) is answered again with the same command, without a
@@ -87,11 +90,12 @@ class ControllerNode(Node):
         self.mode = ""
         self.u = np.zeros(2)
         self.omega = float("nan")            # last measured speed [rad/s]
+        self._speed_sub = None               # the speed subscription, once a mode needs it
         self.e_last = None                   # last error the controller was given
         v = declare_params(self, [
             Spec("mode", self.params.str("mode", choices=MODES), "controller mode (default: controller.yaml)",
                  choices=enum_values(SetControllerMode.Request, "MODE"), runtime="_set_mode"),
-            Spec("status_every", 50, "publish controller_status every this many measurements (0: only on "
+            Spec("status_every", 250, "publish controller_status every this many measurements (0: only on "
                  "watchdog changes)", unit="-", lo=0, hi=10**6, runtime="_set_status_every",
                  why="a count of measurements; 1e6 = 200 s at 5 kHz (chosen)")])
         self._set_mode(v["mode"])
@@ -109,7 +113,7 @@ class ControllerNode(Node):
         # the loop topics as raw CDR (issue 10), decoded with loop_codec and checked from the bytes
         self.create_subscription(DiscDisplacement, "displacement", self._on_measurement_raw, STREAM_SUB, raw=True)
         self.create_subscription(PlantStatus, "plant_status", self._on_plant_status, STATE_SUB)
-        self.create_subscription(RotorSpeed, "speed", self._on_speed_raw, STREAM_SUB, raw=True)
+        self._follow_speed()
         self.create_service(SetControllerMode, "set_mode", self._on_set_mode)
         self.link = LoopLink(self, "controller", upstream_role="plant",
                              outputs=[(self.pub_cmd, ("valve", "plant"))])
@@ -146,6 +150,14 @@ class ControllerNode(Node):
             # bumpless switch: start from the last command
             ctrl.bumpless(np.asarray(self.u, float), None if self.e_last is None else np.asarray(self.e_last, float))
         self.ctrl, self.mode = ctrl, mode
+        if hasattr(self, "_accept_speed"):         # (at start-up: once the loop link exists)
+            self._follow_speed()
+
+    def _follow_speed(self) -> None:
+        """Subscribe ``speed`` once the controller in force is scheduled by it."""
+        if self._speed_sub is None and hasattr(self.ctrl, "set_speed"):
+            self._speed_sub = self.create_subscription(RotorSpeed, "speed", self._on_speed_raw, STREAM_SUB,
+                                                       raw=True)
 
     def _on_speed(self, msg: RotorSpeed) -> None:
         """A speed as a message object (the raw path does the work)."""

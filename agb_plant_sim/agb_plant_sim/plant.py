@@ -263,7 +263,28 @@ class PlantSimulation:
         u_eff = self.u_eff = np.asarray(u_eff, float)
         f = self.unbalance_force() + np.asarray(f_ext, float)
         self.plant.step(u_eff, f, self.omega)
-        y = self.plant.disc()
+        self._advance_outputs(self.plant.disc())
+        return self.measurement()
+
+    def step_effective4(self, a: float, b: float, c: float, d: float, fx: float = 0.0, fy: float = 0.0) -> None:
+        """:meth:`step_effective` with the effective voltages (a, b, c, d) [V] and the
+        external disc force (fx, fy) [N] as floats, returning nothing (then
+        :meth:`measure`): the plant node's per-step path. The same operations in the
+        same order (bit for bit) where the model steps on floats (``step4``), else
+        :meth:`step_effective` itself."""
+        step4 = getattr(self.plant, "step4", None)
+        if step4 is None or self.noise:
+            self.step_effective(np.array((a, b, c, d)), np.array((fx, fy)))
+            return
+        self.u_eff = (a, b, c, d)
+        ang = self.angle + self.unb_phase
+        s = self.me * self.omega**2                      # unbalance_force() on floats
+        step4(a, b, c, d, s * math.cos(ang) + fx, s * math.sin(ang) + fy, self.omega)
+        self._advance_outputs(self.plant.disc())
+
+    def _advance_outputs(self, y: np.ndarray) -> None:
+        """After the model's step: speed ramp, encoder angle, step count, sensor noise,
+        touchdown (displacement or journal limit)."""
         dw = self.omega_target - self.omega
         self.omega += math.copysign(min(abs(dw), self.acceleration * self.dt), dw)
         self.angle = (self.angle + self.omega * self.dt) % (2 * math.pi)
@@ -279,7 +300,6 @@ class PlantSimulation:
             assert self.clearance is not None             # a model with a journal has a clearance
             if math.hypot(j[0], j[1]) >= self.journal_fraction * self.clearance:
                 self.touchdown = True
-        return self.measurement()
 
     def measure(self) -> tuple[int, float, float, float, float]:
         """``measurement()`` as a tuple of Python numbers: (step, x, y, omega, angle)."""

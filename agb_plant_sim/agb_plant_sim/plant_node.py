@@ -155,11 +155,12 @@ class PlantNode(Node):
         vp = valve_params(params)
         self.u_max = vp.float("piezo.u_max", positive=True)
         self.bias = vp.float("pairing.bias")
+        self._at_bias_u = (self.bias,) * 4          # effective voltages with the valves at the bias [V]
         self.get_logger().info(f"plant model {self.sim.model_name}, Ts = {self.sim.dt} s, "
                                f"valves: {self.valve_source}")
         self.dt = self.sim.dt
         self.u = np.zeros(2)                       # last valid command (internal valves) [V]
-        self.u_eff = np.array(self.sim.u_eff)      # last valid effective voltages (valve node) [V]
+        self.u_eff = tuple(map(float, self.sim.u_eff))   # last valid effective voltages (valve node) [V]
         self.impact: tuple[int, int, np.ndarray] | None = None   # (start step, n steps, peak)
         self.rejected_commands = 0                 # rejected loop inputs (name kept for callers)
         self.missed_commands = 0                   # steps advanced without their input
@@ -322,7 +323,7 @@ class PlantNode(Node):
         step, a, b, c, d = _U_EFF.unpack_from(raw, _STATE.body_offset(raw))
         u_max = self.u_max
         if 0.0 <= a <= u_max and 0.0 <= b <= u_max and 0.0 <= c <= u_max and 0.0 <= d <= u_max:
-            self.u_eff = np.array((a, b, c, d))     # NaN fails every comparison: rejected below
+            self.u_eff = (a, b, c, d)               # NaN fails every comparison: rejected below
         else:
             u = np.array((a, b, c, d))
             self.rejected_commands += 1
@@ -479,11 +480,18 @@ class PlantNode(Node):
                     self.get_logger().warning(f"loop input lost for {self.input_hold} s of simulated time: "
                                               f"valves at the bias from step {self.sim.k}")
                     self._publish_status()
-            f = self._external_force()
-            if self.impact is not None:
-                self._publish_force(f)
+            if self.impact is None:
+                f = _NO_FORCE
+            else:
+                f = self._external_force()
+                if self.impact is not None:
+                    self._publish_force(f)
             if self.valve_source == "node":
-                self.sim.step_effective(np.full(4, self.bias) if self.at_bias else self.u_eff, f)
+                if f is _NO_FORCE:          # the per-step path on floats (PlantSimulation.step_effective4)
+                    self.sim.step_effective4(*(self._at_bias_u if self.at_bias else self.u_eff))
+                else:
+                    self.sim.step_effective4(*(self._at_bias_u if self.at_bias else self.u_eff),
+                                             float(f[0]), float(f[1]))
             else:
                 self.sim.step((0.0, 0.0) if self.at_bias else self.u, f)
             if self.duration and self.sim.k * self.dt >= self.duration - 1e-12:

@@ -132,6 +132,17 @@ class ScheduledStep:
         x[:self.nx] = buf[:self.nx]
         return self.y
 
+    def step4(self, a: float, b: float, c: float, d: float, fx: float, fy: float, i: int, w: float) -> None:
+        """:meth:`step` with ``u_eff = (a, b, c, d)`` and ``f_disc = (fx, fy)`` given as
+        floats (the plant node's per-step path: no arrays made; the same result)."""
+        if not self.compiled:
+            self.step(np.array((a, b, c, d)), np.array((fx, fy)), i, w)
+            return
+        u, fd = self._u4, self._fd2
+        u[0], u[1], u[2], u[3] = a, b, c, d
+        fd[0], fd[1] = fx, fy
+        self._kernel(self.S, self.B, i, w, u, self.bias, fd, self.x, self._buf)
+
     def _step_compiled(self, u_eff: ArrayLike, f_disc: ArrayLike, i: int, w: float) -> NDArray[np.float64]:
         # copied into own buffers: the kernel always sees the one array type it was compiled
         # for (a read-only or unaligned np.frombuffer view would otherwise compile another
