@@ -354,6 +354,15 @@ class ValveStateData:
     uy: float = 0.0
 
 
+def state_bytes(st: ValveStateData) -> tuple[bytes, bytes, bool, float, float]:
+    """A valve state as the bytes of agb_msgs/ValveState's arrays: (position, gap,
+    voltage, command, u_eff, pd_state as 24 float64 little-endian, saturated as 4
+    bytes), with rejected and the (ux, uy) used."""
+    arrays = b"".join(np.asarray(a, dtype="<f8").reshape(4).tobytes()
+                      for a in (st.position, st.gap, st.voltage, st.command, st.u_eff, st.pd_state))
+    return arrays, np.asarray(st.saturated, dtype=bool).reshape(4).tobytes(), st.rejected, st.ux, st.uy
+
+
 def _four_valves_kernel_py(pv: np.ndarray, r: np.ndarray, wh: np.ndarray, z: np.ndarray, xpd: np.ndarray,
                            ext: np.ndarray, volt: np.ndarray, ux: float, uy: float, spc: int,
                            out: np.ndarray, sat: np.ndarray) -> bool:
@@ -460,6 +469,12 @@ class _ValveBank:
             self._held = (ux_f, uy_f)
         return ux_f, uy_f, rejected
 
+    def step_bytes(self, ux: float, uy: float) -> tuple[bytes, bytes, bool, float, float]:
+        """:meth:`step` as bytes for the valve node's message: (position, gap, voltage,
+        command, u_eff, pd_state as 24 float64 little-endian, saturated as 4 bytes,
+        rejected, ux, uy used): the arrays of agb_msgs/ValveState in its order."""
+        return state_bytes(self.step(ux, uy))
+
     def step(self, ux: float, uy: float) -> ValveStateData:
         ux_f, uy_f, rejected = self._accept(ux, uy)
         cmd, sat = self.commands(ux_f, uy_f)
@@ -490,11 +505,17 @@ class FourValves(_ValveBank):
         self._kernel = kernel
         #: True when commands run the compiled kernel (numba), False on the numpy path
         self.compiled = kernel is not None
+        self._out, self._sat = np.empty((6, 4)), np.empty(4, dtype=bool)    # step_bytes' buffers
         if kernel is not None:
             h, q = self.stacks.hyst, self.prm
             self._pv = np.array([q.bias, q.u_max, q.kp, q.kd, q.derivative_filter, q.sample_time,
                                  float(q.reference_feedforward), float(q.pd_enabled), self.stacks.sensor_gain,
                                  h.a0, h.c, q.travel, q.gap0])
+            # compile (or load from the cache) now, not in the first command of a run: one
+            # command on copies of the state (the stacks are left as they are)
+            st = self.stacks
+            kernel(self._pv, st.hyst.r, st.hyst.w_hat, st.hyst.z.copy(), st.pd.x.copy(), st.extension.copy(),
+                   st.voltage.copy(), 0.0, 0.0, self.steps_per_command, np.empty((6, 4)), np.empty(4, dtype=bool))
 
     def step(self, ux: float, uy: float) -> ValveStateData:
         if self._kernel is None:
@@ -510,6 +531,19 @@ class FourValves(_ValveBank):
         return ValveStateData(position=out[0], gap=out[1], voltage=out[2], command=out[3], saturated=sat,
                               u_eff=out[4], pd_state=out[5], rejected_commands=self.rejected_commands,
                               rejected=rejected, ux=ux_f, uy=uy_f)
+
+    def step_bytes(self, ux: float, uy: float) -> tuple[bytes, bytes, bool, float, float]:
+        """:meth:`_ValveBank.step_bytes` straight from the compiled kernel's buffers
+        (no state object per command; the same numbers as :meth:`step`)."""
+        if self._kernel is None:
+            return super().step_bytes(ux, uy)
+        ux_f, uy_f, rejected = self._accept(ux, uy)
+        st, out, sat = self.stacks, self._out, self._sat
+        if not self._kernel(self._pv, st.hyst.r, st.hyst.w_hat, st.hyst.z, st.pd.x, st.extension, st.voltage,
+                            ux_f, uy_f, self.steps_per_command, out, sat):
+            cmd, sat2 = self.commands(ux_f, uy_f)
+            return state_bytes(self.state(cmd, sat2, rejected, ux_f, uy_f))      # resets the stacks
+        return out.tobytes(), sat.tobytes(), rejected, ux_f, uy_f
 
     @classmethod
     def from_params(cls, p: Params, steps_per_command: int | None = None) -> FourValves:

@@ -32,7 +32,6 @@ from __future__ import annotations
 
 import struct
 
-import numpy as np
 from rclpy.node import Node
 from rclpy.serialization import deserialize_message
 
@@ -52,22 +51,10 @@ _QDD = struct.Struct("<Qdd")
 _STEP = struct.Struct("<Q")
 _TAIL = struct.Struct("<3IQQQ")          # ValveState after saturated: counters, tag
 _STAMP = struct.Struct("<iI")
-_F8 = np.dtype("<f8")
 _ZEROS = bytes(8)
+_NO_SAT = bytes(4)                       # saturated: four False
 _U32 = 2**32 - 1
 
-
-def _f8x4(a) -> bytes:
-    """Four float64 of a state array as CDR bytes (numpy float64 arrays as they are)."""
-    if type(a) is np.ndarray and a.dtype == _F8 and a.size == 4:
-        return a.tobytes()
-    return struct.pack("<4d", *(float(x) for x in a))
-
-
-def _bool4(a) -> bytes:
-    if type(a) is np.ndarray and a.dtype == np.bool_ and a.size == 4:
-        return a.tobytes()
-    return bytes(bool(x) for x in a)
 
 #: the valve node's health on /diagnostics (diagnostics.py)
 DIAGNOSTICS = [
@@ -158,15 +145,16 @@ class ValveNode(Node):
                 self.get_logger().warning(f"dropped a command for step {k} (already at {self.last_step}; "
                                           f"{self.stale} stale so far)", throttle_duration_sec=1.0)
             return
-        st = self.valves.step(ux, uy)
-        self._rejected = int(st.rejected_commands)
-        self._saturated = bool(any(st.saturated))
-        if st.rejected:
+        arrays, sat, rejected, ux_used, uy_used = self.valves.step_bytes(ux, uy)
+        n_rejected = self.valves.rejected_commands
+        self._rejected = n_rejected
+        self._saturated = sat != _NO_SAT
+        if rejected:
             self.diagnostics.update()
             self.get_logger().warning(
                 f"rejected non-finite valve command (ux={ux}, uy={uy}) at step "
-                f"{k}; holding ux={st.ux:g}, uy={st.uy:g} "
-                f"({st.rejected_commands} rejected so far)",
+                f"{k}; holding ux={ux_used:g}, uy={uy_used:g} "
+                f"({n_rejected} rejected so far)",
                 throttle_duration_sec=1.0)
         # the state: the command's header (its stamp, or the node clock's for a zero stamp; its
         # frame_id), then step, the six arrays, saturated, counters, tag (loop_codec's layout)
@@ -177,10 +165,8 @@ class ValveNode(Node):
         else:
             head = ENCAPSULATION + raw[4:fe]
         tag = self.link.tag
-        out = b"".join((head, _ZEROS[:off - fe], _STEP.pack(k), _f8x4(st.position), _f8x4(st.gap),
-                        _f8x4(st.voltage), _f8x4(st.command), _f8x4(st.u_eff), _f8x4(st.pd_state),
-                        _bool4(st.saturated),
-                        _TAIL.pack(min(int(st.rejected_commands), _U32), min(self.stale, _U32),
+        out = b"".join((head, _ZEROS[:off - fe], _STEP.pack(k), arrays, sat,
+                        _TAIL.pack(min(n_rejected, _U32), min(self.stale, _U32),
                                    min(self.link.foreign, _U32), tag.sender, tag.session, 0)))
         self.last_step = k
         self._last_out = out

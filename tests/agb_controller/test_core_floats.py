@@ -192,3 +192,43 @@ def test_lqr_gains_come_from_the_disk_cache_bit_identical(tmp_path, monkeypatch)
     c = lqr.design_lqr(dm, observer_speed=0.3)
     assert np.array_equal(a.K, c.K) and np.array_equal(a.L, c.L)
     assert len(list(tmp_path.glob("lqr_gains_*.npz"))) == 1
+
+
+@pytest.mark.parametrize("compiled", [True, False])
+def test_valve_step_bytes_are_the_state_of_step(compiled):
+    """The valve node's bytes (FourValves.step_bytes, straight from the kernel's buffers
+    when compiled) are the arrays of the state ``step`` gives for the same command
+    sequence, bit for bit, in agb_msgs/ValveState's order."""
+    from agb_plant_sim.piezo_valve import FourValves, ValveParams, state_bytes
+    if compiled:
+        pytest.importorskip("numba")
+    a, b = FourValves(ValveParams(), compiled=compiled), FourValves(ValveParams(), compiled=compiled)
+    rng = np.random.default_rng(11)
+    cmds = rng.normal(0.0, 1.5, (600, 2))
+    cmds[100:140] *= 6.0                                  # saturated commands
+    cmds[200] = (math.nan, 0.0)                           # rejected: held
+    for ux, uy in cmds.tolist():
+        got, want = a.step_bytes(ux, uy), state_bytes(b.step(ux, uy))
+        assert got == want
+        assert len(got[0]) == 24 * 8 and len(got[1]) == 4
+    assert a.rejected_commands == b.rejected_commands == 1
+
+
+@pytest.mark.parametrize("model", ["fe_linear", "fe_reduced", "equivalent_2dof"])
+def test_step_effective4_is_step_effective_bit_for_bit(model):
+    """The plant node's per-step path on floats (PlantSimulation.step_effective4) gives
+    the same trajectory as step_effective with arrays, bit for bit, through a ramp
+    (the speed bracket moves every step) and a hammer force."""
+    from agb_plant_sim.plant import PlantSimulation
+    a, b = (PlantSimulation(overrides=[f"model={model}"]) for _ in range(2))
+    for s in (a, b):
+        s.set_speed(700.0, 300.0)
+    rng = np.random.default_rng(5)
+    u = np.clip(5.0 + rng.normal(0.0, 1.0, (400, 4)), 0.0, 10.0)
+    for k, row in enumerate(u.tolist()):
+        f = (3.0 * k, -2.0) if 100 <= k < 110 else (0.0, 0.0)
+        a.step_effective4(*row, *f)
+        b.step_effective(np.array(row), np.array(f))
+        assert a.measure() == b.measure()
+    assert a.touchdown == b.touchdown
+    assert np.array_equal(np.asarray(a.u_eff, float), b.u_eff)
