@@ -87,13 +87,19 @@ def loop_cpu_per_step(executor, model="fe_linear"):
     return (c2 - c1) / (n2 - n1)
 
 
-def pingpong_s(hops: int, executor: str, trips: int = 3000, warm: int = 200, raw: bool = False):
+def pingpong_s(hops: int, executor: str, trips: int = 3000, warm: int = 200, raw: bool = False,
+               topology: bool = False):
     """(wall, CPU) time per round trip of a ring of ``hops`` nodes passing the loop's
     messages (DiscDisplacement -> ValveCommand [-> ValveState] -> back), each node
     answering in its subscription callback, the loop's QoS and executor, spun like
     run_runup (spin_until_future_complete). ``raw``: the messages as serialised bytes
     (raw subscriptions, bytes published: the loop's transport since issue 10), else as
-    message objects (rclpy converts each to and from CDR)."""
+    message objects (rclpy converts each to and from CDR). ``topology`` (3 hops, raw):
+    also the loop's other traffic per step, with callbacks that only count bytes: the
+    'plant' publishes a RotorSpeed before each DiscDisplacement and a BearingState every
+    5th trip; a 'runup' node reads speed, displacement and bearing state, a 'recorder'
+    node the three hops, speed and bearing state (10 deliveries and 4 publishes a step,
+    as in a PID run-up): the transport of this design alone, what the loop cannot beat."""
     import struct
 
     import rclpy
@@ -104,9 +110,11 @@ def pingpong_s(hops: int, executor: str, trips: int = 3000, warm: int = 200, raw
     from agb_common.loop_codec import codec
     from agb_common.qos import STREAM_PUB, STREAM_SUB
     from agb_common.ros_common import make_executor
-    from agb_msgs.msg import DiscDisplacement, ValveCommand, ValveState
-
+    from agb_msgs.msg import BearingState, DiscDisplacement, RotorSpeed, ValveCommand, ValveState
     types = [DiscDisplacement, ValveCommand, ValveState][:hops] if hops >= 2 else None
+    if topology and not (raw and hops == 3):
+        raise ValueError("the topology floor is the 3-hop loop on raw bytes")
+    ns = f"/pingpong{hops}{'t' if topology else 'r' if raw else 'o'}"
     os.environ["AGB_EXECUTOR"] = executor
     ctx = rclpy.context.Context()
     rclpy.init(context=ctx, args=[])
@@ -116,8 +124,24 @@ def pingpong_s(hops: int, executor: str, trips: int = 3000, warm: int = 200, raw
     step_at = struct.Struct("<Q")
     try:
         for i in range(hops):
-            nodes.append(Node(f"pp{i}", context=ctx, namespace=f"/pingpong{hops}{'r' if raw else 'o'}"))
+            nodes.append(Node(f"pp{i}", context=ctx, namespace=ns))
         pubs = [nd.create_publisher(types[i], f"hop{i}", STREAM_PUB) for i, nd in enumerate(nodes)]
+        side = {}                        # topology: the plant's other per-step topics
+        if topology:
+            for name, t in (("speed", RotorSpeed), ("bearing", BearingState)):
+                side[name] = (nodes[0].create_publisher(t, name, STREAM_PUB), serialize_message(t()))
+            got = [0]
+
+            def count(msg):
+                got[0] += len(msg)
+            kinds = {"hop0": DiscDisplacement, "hop1": ValveCommand, "hop2": ValveState,
+                     "speed": RotorSpeed, "bearing": BearingState}
+            for name, reads in (("runup", ("hop0", "speed", "bearing")),
+                                ("recorder", ("hop0", "hop1", "hop2", "speed", "bearing"))):
+                nd = Node(name, context=ctx, namespace=ns)
+                nodes.append(nd)
+                for topic in reads:
+                    nd.create_subscription(kinds[topic], topic, count, STREAM_SUB, raw=True)
 
         def relay(i):
             out_t, pub = types[i], pubs[i]
@@ -137,6 +161,10 @@ def pingpong_s(hops: int, executor: str, trips: int = 3000, warm: int = 200, raw
                         return
                     k += 1
                 if raw:
+                    if i == 0 and side:
+                        side["speed"][0].publish(side["speed"][1])
+                        if k % 5 == 0:
+                            side["bearing"][0].publish(side["bearing"][1])
                     step_at.pack_into(template, at, k)
                     pub.publish(bytes(template))
                 else:
@@ -145,14 +173,16 @@ def pingpong_s(hops: int, executor: str, trips: int = 3000, warm: int = 200, raw
                     pub.publish(m)
             return cb
 
-        for i, nd in enumerate(nodes):
+        for i, nd in enumerate(nodes[:hops]):
             prev = (i - 1) % hops
             nd.create_subscription(types[prev], f"hop{prev}", relay(i), STREAM_SUB, raw=raw)
         ex = make_executor(ctx)
         for nd in nodes:
             ex.add_node(nd)
         t_start = time.monotonic()
-        while any(p.get_subscription_count() < 1 for p in pubs):
+        readers = [1 + 2 * topology, 1 + topology, 1 + topology][:hops]
+        while any(p.get_subscription_count() < n for p, n in zip(pubs, readers)) or any(
+                p.get_subscription_count() < 2 for p, _ in side.values()):
             ex.spin_once(timeout_sec=0.05)
             if time.monotonic() - t_start > 20:
                 raise RuntimeError("ping-pong peers did not match")
@@ -203,16 +233,22 @@ def main():
     print(f"load average {os.getloadavg()[0]:.2f}; loop.valves = {valves}: {hops} hops per step; "
           f"{'all figures' if full else 'the must-show figures (AGB_BENCH_FULL=1: all)'}", flush=True)
     # interleave the loop and its floors so both see the same load; best of three each
-    loops, floors, floors_raw = [], [], []
+    loops, floors, floors_raw, floors_topo = [], [], [], []
     for _ in range(3):
         floors.append(pingpong_s(hops, "events"))
         floors_raw.append(pingpong_s(hops, "events", raw=True))
+        if hops == 3:
+            floors_topo.append(pingpong_s(hops, "events", raw=True, topology=True))
         loops.append(loop_step_s("events"))
     fl, fl_cpu = min(f[0] for f in floors), min(f[1] for f in floors)
     flr, flr_cpu = min(f[0] for f in floors_raw), min(f[1] for f in floors_raw)
     rep.add(f"floor: {hops}-hop ping-pong, events executor, message objects", fl, n=3,
             cpu_s=fl_cpu)
     rep.add(f"floor: {hops}-hop ping-pong, events executor, raw CDR bytes", flr, n=3, cpu_s=flr_cpu)
+    flt = min(f[0] for f in floors_topo) if floors_topo else None
+    if flt is not None:
+        rep.add("floor: the loop's topology (3 hops + the run-up's and recorder's readers, 10 deliveries and "
+                "4 publishes a step), raw, callbacks doing nothing", flt, n=3, cpu_s=min(f[1] for f in floors_topo))
     ev, n, _, ev_cpu = min(loops)
     for floor, what in ((fl, "message objects"), (flr, "raw CDR")):
         rep.add(f"ROS loop, fe_linear, PID, bag recorded, keyed ({n} steps)", ev,
@@ -228,6 +264,10 @@ def main():
             floor_label=f"{hops}-hop ping-pong (raw CDR), same run", real_time=TS / lg, cpu_s=lg_cpu)
     rep.add(f"  the same against the {hops}-hop ping-pong of message objects", lg, n=1, floor=fl2,
             floor_label=f"{hops}-hop ping-pong (message objects), same run")
+    if flt is not None:
+        flt2 = min(flt, pingpong_s(hops, "events", raw=True, topology=True)[0])
+        rep.add("  the same against the loop's topology with callbacks doing nothing", lg, n=1, floor=flt2,
+                floor_label="topology floor (raw), same run: the rest is the nodes' Python work")
     rep.add("  the same against the 200 us sample (real time = 1)", lg, n=1, floor=TS,
             floor_label="Ts = 200 us (<= 0.4 is >= 2.5x real time)")
     rep.note(f"  -> {rt(lg)}; CPU per step {lg_cpu * 1e6:.1f} us (all threads of the process)")
