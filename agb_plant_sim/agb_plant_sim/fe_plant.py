@@ -153,7 +153,8 @@ class FELinearPlant:
         self.i_housing = [] if h is None else [h.start, h.start + 1]
         self.i_housing_vel = [] if h is None else [n + h.start, n + h.start + 1]
         self.dt = dt
-        self.u_eff = np.full(4, self.bias)
+        #: effective voltages of the last step [V] (a tuple after ``step4``)
+        self.u_eff: np.ndarray | tuple[float, float, float, float] = np.full(4, self.bias)
         self.omega = 0.0
         self._i, self._w = 0, 0.0                     # speed bracket of self.omega
 

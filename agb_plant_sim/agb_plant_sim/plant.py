@@ -217,7 +217,8 @@ class PlantSimulation:
         self.plant = build_plant(p, progress=progress)
         from agb_plant_sim.piezo_valve import build_valves
         self.valves = build_valves(valve_params(p))
-        self.u_eff = self.valves.state().u_eff       # effective voltages of the last step [V]
+        #: effective voltages of the last step [V] (a tuple after ``step_effective4``)
+        self.u_eff: np.ndarray | tuple[float, float, float, float] = self.valves.state().u_eff
         self.config = c = PlantConfig.from_params(p)
         self.dt = c.dt
         self.me = c.unbalance_me
