@@ -78,6 +78,41 @@ def loop_step_s(executor, model="fe_linear", start=1000, end=3000, rate=4000, va
     return r.step_wall_time / r.steps, r.steps, cpu, r.step_cpu_time / r.steps
 
 
+def step_breakdown(end=6000):
+    """Where a step's CPU time goes: a PID run-up (1,000 -> ``end`` rpm, as loop_step_s)
+    with every subscription callback wrapped in a thread-CPU-time counter. Returns
+    (CPU per step of the process, [(node:topic, CPU per step, calls per step), ...]
+    largest first); what is not in a callback is the executor and DDS (take, events,
+    listeners). The wrapper itself costs about 0.2 us a call."""
+    import collections
+
+    import rclpy.node
+    acc: dict = collections.defaultdict(lambda: [0, 0.0])
+    clock = time.thread_time
+    orig = rclpy.node.Node.create_subscription
+
+    def counted(self, msg_type, topic, callback, *a, **k):
+        rec = acc[f"{self.get_name()}:{topic.rsplit('/', 1)[-1]}"]
+
+        def cb(msg, callback=callback, rec=rec):
+            t = clock()
+            callback(msg)
+            rec[1] += clock() - t
+            rec[0] += 1
+        return orig(self, msg_type, topic, cb, *a, **k)
+    rclpy.node.Node.create_subscription = counted
+    try:
+        from agb_tools.runup import RunupConfig, run_runup
+        with tempfile.TemporaryDirectory() as d:
+            r = run_runup(RunupConfig(mode="pid", start_rpm=1000, end_rpm=end, rate_rpm_s=4000, dwell=0.02,
+                                      hold=0.02, bag=Path(d) / "b", namespace="/bench_breakdown"))
+    finally:
+        rclpy.node.Node.create_subscription = orig
+    n = r.steps
+    rows = sorted(((k, v[1] / n, v[0] / n) for k, v in acc.items() if v[0]), key=lambda x: -x[1])
+    return r.step_cpu_time / n, rows
+
+
 def loop_cpu_per_step(executor, model="fe_linear"):
     """CPU time (all threads of this process) per step, set-up removed: the difference of
     two run-ups of different lengths. On a shared machine CPU time is the figure the
@@ -271,6 +306,14 @@ def main():
     rep.add("  the same against the 200 us sample (real time = 1)", lg, n=1, floor=TS,
             floor_label="Ts = 200 us (<= 0.4 is >= 2.5x real time)")
     rep.note(f"  -> {rt(lg)}; CPU per step {lg_cpu * 1e6:.1f} us (all threads of the process)")
+    cpu, rows = step_breakdown()
+    inside = sum(c for _, c, _ in rows)
+    rep.add("ROS loop, CPU per step of a PID run-up (callbacks timed; breakdown below)", cpu, n=1,
+            floor=flt or flr, floor_label="the loop's topology floor (raw)" if flt else "ping-pong floor (raw)",
+            breakdown={k: c for k, c, _ in rows})
+    rep.note("  " + ", ".join(f"{k} {c * 1e6:.1f}" for k, c, m in rows if c * 1e6 >= 0.5)
+             + f" us; in callbacks {inside * 1e6:.1f} us, executor and DDS outside them "
+             f"{(cpu - inside) * 1e6:.1f} us")
     wall, setup, summary = main_job_s()
     rep.add("main job: bash scripts/quickstart.sh (off, pid, lqr, pid_retuned), set up", wall, n=1,
             floor=10.0, floor_label="issue 10's 10 s", setup_check_s=setup)
