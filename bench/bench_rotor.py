@@ -58,8 +58,12 @@ def rig_spec(model, repeats_modal=20, repeats_campbell=3) -> dict:
                           "G": float(model.G_shear[i]), "rho": float(model.rho[i])}
                          for i in range(model.ne)],
             "discs": [{"node": d.node, "m": d.m, "Id": d.Id, "Ip": d.Ip} for d in model.discs],
-            "bearings": [{"node": b.node, "K": b.coefficients(0.0)[0].tolist(),
+            "bearings": [{"node": b.node, "name": b.name, "K": b.coefficients(0.0)[0].tolist(),
                           "D": b.coefficients(0.0)[1].tolist()} for b in model.bearings],
+            # flexible bearing housings (rotor/bearing_support.py): a mass on springs and
+            # dampers to ground, the bearing's film between the journal and it
+            "supports": [{"bearing": sp.bearing, "m": sp.mass, "k": list(sp.k), "c": list(sp.c)}
+                         for sp in model.supports],
             "n_modes": N_MODES, "modal_speed": W_MODAL, "speeds": (SPEEDS * RPM).tolist(),
             "repeats_modal": repeats_modal, "repeats_campbell": repeats_campbell}
 

@@ -2,7 +2,8 @@
 (never a dependency of agb). Reads the agb rotor as JSON on stdin (element
 properties, disc, bearing coefficients, speeds), builds the same rotor in ROSS 3
 (Timoshenko shaft elements with shear, rotary inertia and gyroscopics, the disc,
-the two bearings with the same K and D), times ``run_modal`` and ``run_campbell``
+the two bearings with the same K and D, the gas bearing's flexible housing as a point
+mass linked by the film and supported to ground), times ``run_modal`` and ``run_campbell``
 (BLAS threads pinned to 1) and prints one line ``ROSS_JSON {...}``: frequencies and
 best-of-N times.
 
@@ -34,13 +35,21 @@ def build(spec):
         shaft.append(rs.ShaftElement(L=e["L"], idl=e["idia"], odl=e["od"], material=mat, n=i,
                                      shear_effects=True, rotary_inertia=True, gyroscopic=True))
     discs = [rs.DiskElement(n=d["node"], m=d["m"], Id=d["Id"], Ip=d["Ip"]) for d in spec["discs"]]
-    brgs = []
+    # a flexible housing (agb's BearingSupport): a ROSS point mass after the shaft nodes,
+    # the bearing's film linked to it (n_link) and a support bearing from it to ground
+    housing = {sp["bearing"]: (len(shaft) + 1 + i, sp) for i, sp in enumerate(spec.get("supports", []))}
+    brgs, masses = [], []
     for b in spec["bearings"]:
         (kxx, kxy), (kyx, kyy) = b["K"]
         (cxx, cxy), (cyx, cyy) = b["D"]
+        link = housing.get(b.get("name"))
         brgs.append(rs.BearingElement(n=b["node"], kxx=kxx, kxy=kxy, kyx=kyx, kyy=kyy,
-                                      cxx=cxx, cxy=cxy, cyx=cyx, cyy=cyy))
-    return rs.Rotor(shaft, discs, brgs)
+                                      cxx=cxx, cxy=cxy, cyx=cyx, cyy=cyy,
+                                      n_link=None if link is None else link[0]))
+    for n_pm, sp in housing.values():
+        masses.append(rs.PointMass(n=n_pm, m=sp["m"]))
+        brgs.append(rs.BearingElement(n=n_pm, kxx=sp["k"][0], kyy=sp["k"][1], cxx=sp["c"][0], cyy=sp["c"][1]))
+    return rs.Rotor(shaft, discs, brgs, point_mass_elements=masses)
 
 
 def best_of(fn, n, setup):
