@@ -3,6 +3,7 @@ project(agb_msgs)
 
 find_package(ament_cmake REQUIRED)
 find_package(rosidl_default_generators REQUIRED)
+find_package(builtin_interfaces REQUIRED)
 find_package(std_msgs REQUIRED)
 
 # Building against the ROS 2 Jazzy PyPI wheels (not a normal Jazzy install):
@@ -34,7 +35,7 @@ set(srv_files
 rosidl_generate_interfaces(${PROJECT_NAME}
   ${msg_files}
   ${srv_files}
-  DEPENDENCIES std_msgs
+  DEPENDENCIES builtin_interfaces std_msgs
 )
 
 # Building against the ROS 2 Jazzy PyPI wheels (not a normal Jazzy install):

@@ -27,6 +27,7 @@ length against ``rclpy.serialization`` both ways.
 """
 from __future__ import annotations
 
+import operator
 import struct
 from collections.abc import Callable, Sequence
 from typing import Any
@@ -47,18 +48,23 @@ _U32 = struct.Struct("<I")
 
 #: per type: struct format of the fields between the header and the tag (XCDR1
 #: little-endian, 8-aligned start; ``x`` = padding), and the field names (``name*n``:
-#: an array of n). The same layouts as agb_common's loop authentication packs
-#: (loop_auth.HOT) plus SpeedCommand (no step).
-LAYOUTS: dict[str, tuple[str, tuple[str, ...]]] = {**HOT, "SpeedCommand": ("dd", ("omega", "acceleration"))}
+#: an array of n; ``name.sec``, ``name.nanosec``: a builtin_interfaces/Time field, int32
+#: and uint32). The same layouts as agb_common's loop authentication packs
+#: (loop_auth.HOT) plus SpeedCommand (no step; its start_time after the two float64s).
+LAYOUTS: dict[str, tuple[str, tuple[str, ...]]] = {
+    **HOT, "SpeedCommand": ("ddiI", ("omega", "acceleration", "start_time.sec", "start_time.nanosec"))}
 
 
-_ROS_TYPE = {"Q": "uint64", "I": "uint32", "d": "float64", "?": "bool"}
+_ROS_TYPE = {"Q": "uint64", "I": "uint32", "i": "int32", "d": "float64", "?": "bool"}
+#: the nested message a pair of dotted fields (``name.sec``, ``name.nanosec``) stands for
+_TIME = "builtin_interfaces/msg/Time"
 
 
 def field_types(name: str) -> list[tuple[str, str, int]]:
     """``[(field, ROS base type, array length or 0), ...]`` of a layout, between the
     header and the tag: what a bag's definition of the type must say for the codec
-    to read its messages (agb_tools.bag.BagReader.raw_decoder)."""
+    to read its messages (agb_tools.bag.BagReader.raw_decoder). A Time field
+    (``name.sec``, ``name.nanosec``) is one entry ``(name, "builtin_interfaces/msg/Time", 0)``."""
     import re
     fmt, fields = LAYOUTS[name]
     tokens = [(_ROS_TYPE[ch], int(n or 1)) for n, ch in re.findall(r"(\d*)([A-Za-z?])", fmt) if ch != "x"]
@@ -69,7 +75,15 @@ def field_types(name: str) -> list[tuple[str, str, int]]:
         count = int(n or 1)
         if left < count:
             raise AssertionError(f"{name}: layout and fields disagree at {f}")
-        out.append((field, tokens[i][0], int(n or 0)))
+        if "." in field:                      # a Time's sec (int32) then nanosec (uint32)
+            outer, _, part = field.partition(".")
+            want = "int32" if part == "sec" else "uint32"
+            if tokens[i][0] != want or n:
+                raise AssertionError(f"{name}: {field} must be one {want}")
+            if part == "sec":
+                out.append((outer, _TIME, 0))
+        else:
+            out.append((field, tokens[i][0], int(n or 0)))
         left -= count
         if left == 0 and i + 1 < len(tokens):
             i += 1
@@ -106,7 +120,7 @@ def frame_end(raw: Raw) -> int:
 class Codec:
     """Packs and reads one loop message type (see the module docstring)."""
 
-    __slots__ = ("name", "body", "fields", "n_values", "size_body", "_enc", "_dec")
+    __slots__ = ("name", "body", "fields", "n_values", "size_body", "_enc", "_dec", "_get")
 
     def __init__(self, name: str):
         if name not in LAYOUTS:
@@ -118,6 +132,8 @@ class Codec:
         self.size_body = struct.calcsize("<" + self.body)
         self._enc: dict[int, struct.Struct] = {}       # frame_id length -> whole-message struct
         self._dec: dict[int, struct.Struct] = {}       # string length incl. NUL -> struct
+        self._get = [(operator.attrgetter(f.partition("*")[0]), f.partition("*")[0], bool(f.partition("*")[2]))
+                     for f in self.fields]             # (getter, name, is an array) per field
 
     def _struct(self, n_chars: int) -> struct.Struct:
         """The struct of a whole message whose frame_id has ``n_chars`` characters."""
@@ -182,10 +198,9 @@ class Codec:
     def values(self, msg: Any) -> list[Any]:
         """The fields of LAYOUTS of a message object (arrays flattened), for :meth:`encode`."""
         out: list[Any] = []
-        for f in self.fields:
-            name, _, n = f.partition("*")
-            v = getattr(msg, name)
-            if n:
+        for get, name, array in self._get:
+            v = get(msg)
+            if array:
                 out.extend(bool(x) if name == "saturated" else float(x) for x in v)
             else:
                 out.append(v)

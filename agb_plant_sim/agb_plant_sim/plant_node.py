@@ -53,6 +53,20 @@ answering another step are dropped and counted (stale); messages from
 outside the run are dropped and counted (foreign). Impacts beyond
 ``limits.impact_force`` / ``limits.impact_duration`` and speed commands
 outside [0, ``speed.max_omega``] are refused with a reason and counted.
+
+Scheduled speed commands (``start_time``, issue 10): a speed command whose
+``start_time`` lies after the current step's time is held pending and
+applied at the start of the first step k with k Ts >= start_time, before
+that step is computed (the due step is computed once, on integer ns, when
+the command arrives). One command is pending at most: any newer accepted
+command replaces it, so an immediate one (start_time zero, e.g. the run-up's
+abort on sleeve contact) cancels a pending ramp. A start_time that is
+negative or not a normalised time (nanosec > 999,999,999) is refused and
+counted as a bad speed command; one that arrives after its start time is
+applied at once and counted in ``late_speed_commands`` (its profile is then
+not the one scheduled: the sender's lead time was too short). So a run-up
+node in another process starts its ramp at the same step whatever its delay,
+as long as the command arrives before its start time.
 """
 from __future__ import annotations
 
@@ -97,6 +111,8 @@ _NO_FORCE.setflags(write=False)
 _CLOCK = struct.Struct("<4siI")                 # rosgraph_msgs/Clock: builtin_interfaces/Time
 #: how often the plant asks whether its clock topic has readers [s of wall time]
 CLOCK_READERS_CHECK = 0.1
+#: the due step of "no scheduled speed command": beyond any step (one int comparison per step)
+_NEVER = 2**63
 
 PARAMS = [
     Spec("lockstep", True, "wait for the loop input of each step (false: free-run)"),
@@ -130,6 +146,7 @@ DIAGNOSTICS = [
     Check("missed_inputs", WARN, "steps without their loop input"),
     Check("foreign_messages", WARN, "foreign messages"),
     Check("rejected_speed_commands", WARN, "refused speed commands"),
+    Check("late_speed_commands", WARN, "scheduled speed commands that arrived after their start time"),
     Check("rejected_impacts", WARN, "refused impacts"),
     Check("overruns", WARN, "overruns (a tick's stepping took longer than the tick)"),
     Check("degraded", WARN, "degraded: loop input lost, holding the last one", kind="state"),
@@ -174,6 +191,11 @@ class PlantNode(Node):
         self.done = False
         self._speed_received = False
         self._pending_speed: dict[int, SpeedCommand] = {}
+        # the scheduled speed command (issue 10): due step (_NEVER: none) and (omega, acceleration)
+        self._dt_ns = max(1, round(self.dt * 1e9))
+        self._speed_due = _NEVER
+        self._speed_next = (0.0, 0.0)
+        self.late_speed = 0                        # scheduled commands that came after their start
         self._runup = 0
         self._waiting_since, self._ticks_waiting = time.monotonic(), 0
         self._next_gate = 0.0
@@ -227,6 +249,7 @@ class PlantNode(Node):
         return {"state": self.state, "step": self.sim.k, "rejected_inputs": self.rejected_commands,
                 "missed_inputs": self.missed_commands, "stale_inputs": self.stale_inputs,
                 "foreign_messages": self.link.foreign, "rejected_speed_commands": self.rejected_speed,
+                "late_speed_commands": self.late_speed,
                 "rejected_impacts": self.rejected_impacts, "refused_calls": self.refused_calls,
                 "overruns": self.overruns, "degraded": self.state == "degraded", "at_bias": self.at_bias,
                 "touchdown": bool(self.sim.touchdown),
@@ -383,15 +406,38 @@ class PlantNode(Node):
 
     def _apply_speed(self, msg: SpeedCommand) -> None:
         w, a = msg.omega, msg.acceleration
-        if not (math.isfinite(w) and math.isfinite(a)) or w < 0 or w > self.sim.max_omega * (1 + 1e-12) or a < 0:
+        st = msg.start_time
+        sec, nsec = st.sec, st.nanosec
+        if (not (math.isfinite(w) and math.isfinite(a)) or w < 0 or w > self.sim.max_omega * (1 + 1e-12) or a < 0
+                or sec < 0 or nsec > 999_999_999):
             self.rejected_speed += 1
-            self.get_logger().warning(f"refused speed command ({w} rad/s, {a} rad/s^2): need 0 <= omega <= "
-                                      f"{self.sim.max_omega:g} rad/s and a finite acceleration >= 0 "
-                                      f"({self.rejected_speed} refused so far)", throttle_duration_sec=1.0)
+            self.get_logger().warning(f"refused speed command ({w} rad/s, {a} rad/s^2, start_time {sec} s "
+                                      f"{nsec} ns): need 0 <= omega <= {self.sim.max_omega:g} rad/s, a finite "
+                                      f"acceleration >= 0 and a start_time >= 0 ({self.rejected_speed} refused "
+                                      f"so far)", throttle_duration_sec=1.0)
             self._publish_status()
             return
-        self.sim.set_speed(w, a)
         self._speed_received = True
+        start_ns = sec * 1_000_000_000 + nsec
+        due = -(-start_ns // self._dt_ns)          # the first step k with k Ts >= start_time
+        k = self.sim.k
+        if due > k:                                # later: pending, replacing any pending one
+            self._speed_due, self._speed_next = due, (w, a)
+            self.get_logger().info(f"speed command {w:.6g} rad/s at {a:.6g} rad/s^2 scheduled for step {due} "
+                                   f"(t = {start_ns * 1e-9:.6f} s; now step {k})")
+            return
+        self._speed_due = _NEVER                   # at once; a pending command is cancelled
+        if due < k and start_ns:
+            self.late_speed += 1
+            self.get_logger().warning(f"speed command for t = {start_ns * 1e-9:.6f} s (step {due}) arrived at step "
+                                      f"{k}, {k - due} steps late: applied at once ({self.late_speed} late so far)")
+            self.diagnostics.update()
+        self.sim.set_speed(w, a)
+
+    def _due_speed(self) -> None:
+        """The scheduled speed command, at the start of its due step (before the step)."""
+        self._speed_due = _NEVER
+        self.sim.set_speed(*self._speed_next)
 
     def _check_impact(self, fx: float, fy: float, duration: float) -> str | None:
         if not all(map(math.isfinite, (fx, fy, duration))):
@@ -464,6 +510,8 @@ class PlantNode(Node):
         for _ in range(steps):
             if self.done:
                 return
+            if self.sim.k >= self._speed_due:      # a scheduled speed command is due: before the step
+                self._due_speed()
             if fresh:
                 if self.holding or self.at_bias:
                     self.holding = self.at_bias = False

@@ -147,7 +147,10 @@ def _raw_decoder(ts, msgtype: str):
     base = Nodetype.BASE
     want = [("header", (Nodetype.NAME, "std_msgs/msg/Header"))]
     for f, ros, n in field_types(name):
-        want.append((f, (Nodetype.ARRAY, ((base, (ros, 0)), n)) if n else (base, (ros, 0))))
+        if "/" in ros:                             # a nested message (builtin_interfaces/msg/Time)
+            want.append((f, (Nodetype.NAME, ros)))
+        else:
+            want.append((f, (Nodetype.ARRAY, ((base, (ros, 0)), n)) if n else (base, (ros, 0))))
     want.append(("tag", (Nodetype.NAME, "agb_msgs/msg/LoopTag")))
     if (list(fdefs) != want
             or list(header) != [("stamp", (Nodetype.NAME, "builtin_interfaces/msg/Time")),

@@ -6,7 +6,15 @@ plant that is matched later still receives the current set-point) and
 follows the simulated time carried by the plant's ``speed``
 (agb_msgs/RotorSpeed): first the start speed (reached at the drive's
 maximum rate), a dwell, then one ramp to the end speed at the requested
-rate, and a hold. It sets ``done`` once the hold has elapsed, and counts
+rate, and a hold. The ramp is scheduled, not commanded when the dwell ends:
+on the speed sample that enters the dwell (time t_d) the node publishes the
+ramp's command with ``start_time`` = t_d + dwell, and the plant starts the
+ramp at that step whatever this node's delay (plant_node: scheduled speed
+commands), as long as the command reaches the plant within the dwell; so a
+run-up whose nodes are in separate processes follows the same profile, step
+for step, as one in a single process (issue 10). The phases (spinup, dwell,
+ramp, hold, done) follow the speed samples on integer ns, as the plant
+counts its steps. It sets ``done`` once the hold has elapsed, and counts
 touchdowns seen in ``displacement``. It follows ``bearing_state``
 (agb_msgs/BearingState) for the sleeve contact of plants with a touchdown
 model (fe_nonlinear): contact events and the peak contact force of the run,
@@ -93,6 +101,7 @@ class RunupNode(Node):
         self.done = False
         self.touchdowns = 0
         self.max_radius = 0.0
+        self._dwell_ns, self._hold_ns = round(self.dwell * 1e9), round(self.hold * 1e9)
         self._reset_profile()
         self.pub = self.create_publisher(SpeedCommand, "speed_command", COMMAND_PUB)
         # the loop topics as raw CDR (issue 10), decoded with loop_codec and checked from the bytes
@@ -118,7 +127,8 @@ class RunupNode(Node):
         self._t_ns = 0                      # simulated time of the last speed sample [ns]
         self.phase = "spinup"
         self._rpm = 0.0
-        self.t_phase = 0.0
+        self.t_phase = 0.0                  # [s] start of the current phase (self._phase_ns)
+        self._phase_ns = 0                  # [ns] start of the current phase, as the samples' stamps
         self.done = False
         self.touchdowns = 0
         self.max_radius = 0.0
@@ -141,11 +151,13 @@ class RunupNode(Node):
             w = link.outputs_ready()
             link.announce("done" if self.done else ("waiting" if w else "ready"), w)
 
-    def _command(self, rpm: float, rate_rpm_s: float) -> None:
+    def _command(self, rpm: float, rate_rpm_s: float, start_ns: int = 0) -> None:
         # stamped with the simulated time it is issued at (the replay guard of a keyed loop
-        # orders a sender's messages by stamp)
+        # orders a sender's messages by stamp); start_ns: the simulated time [ns] from which
+        # the plant applies it (0: at once)
         cmd = SpeedCommand(omega=rpm * RPM, acceleration=rate_rpm_s * RPM, tag=self.link.tag)
         cmd.header.stamp.sec, cmd.header.stamp.nanosec = divmod(self._t_ns, 1_000_000_000)
+        cmd.start_time.sec, cmd.start_time.nanosec = divmod(start_ns, 1_000_000_000)
         self.link.publish(self.pub, cmd)
 
     @property
@@ -206,17 +218,19 @@ class RunupNode(Node):
             return
         sec, ns = _STAMP.unpack_from(raw, 4)
         omega = _QDD.unpack_from(raw, _SPEED.body_offset(raw))[1]
-        self._t_ns = sec * 1_000_000_000 + ns
+        t_ns = self._t_ns = sec * 1_000_000_000 + ns
         t = sec + 1e-9 * ns
         rpm = self._rpm = omega / RPM
         if self.phase == "spinup" and rpm >= self.start_rpm - 1e-6:
-            self.phase, self.t_phase = "dwell", t
-        elif self.phase == "dwell" and t - self.t_phase >= self.dwell:
-            self.phase, self.t_phase = "ramp", t
-            self._command(self.end_rpm, self.rate)
+            self.phase, self.t_phase, self._phase_ns = "dwell", t, t_ns
+            # the ramp, scheduled now for the end of the dwell: the plant starts it at that
+            # step however late this node runs (as long as the command arrives within the dwell)
+            self._command(self.end_rpm, self.rate, t_ns + self._dwell_ns)
+        elif self.phase == "dwell" and t_ns - self._phase_ns >= self._dwell_ns:
+            self.phase, self.t_phase, self._phase_ns = "ramp", t, t_ns
         elif self.phase == "ramp" and rpm >= self.end_rpm - 1e-6:
-            self.phase, self.t_phase = "hold", t
-        elif self.phase == "hold" and t - self.t_phase >= self.hold and not self.done:
+            self.phase, self.t_phase, self._phase_ns = "hold", t, t_ns
+        elif self.phase == "hold" and t_ns - self._phase_ns >= self._hold_ns and not self.done:
             self.done = True
             self.link.announce("done")
             self.get_logger().info(f"run-up finished at {rpm:.0f} rpm, t = {t:.3f} s")

@@ -33,6 +33,8 @@ def _values(name: str, rng: random.Random) -> list:
                 out.append(rng.choice([0, 1, _U64, rng.getrandbits(64)]))
             elif ch == "I":
                 out.append(rng.choice([0, 2**32 - 1, rng.getrandbits(32)]))
+            elif ch == "i":
+                out.append(rng.choice([0, -2**31, 2**31 - 1, rng.randint(-2**31, 2**31 - 1)]))
             elif ch == "d":
                 out.append(rng.choice([0.0, -0.0, 1e-300, -3.5e7, rng.uniform(-1, 1), math.inf]))
             elif ch == "?":
@@ -47,10 +49,12 @@ def _message(name: str, frame: str, vals: list, tag: tuple[int, int, int], stamp
     it = iter(vals)
     for f in LAYOUTS[name][1]:
         field, _, n = f.partition("*")
+        obj, _, attr = field.rpartition(".")         # start_time.sec: a field of a nested Time
+        target = getattr(m, obj) if obj else m
         if n:
-            setattr(m, field, [next(it) for _ in range(int(n))])
+            setattr(target, attr, [next(it) for _ in range(int(n))])
         else:
-            setattr(m, field, next(it))
+            setattr(target, attr, next(it))
     m.tag.sender, m.tag.session, m.tag.mac = tag
     return m
 
@@ -158,7 +162,8 @@ def test_field_types_are_the_installed_definitions(name):
     """field_types (what a bag's definition must say for the fast bag reader) equals
     the installed .msg: header first, the layout's fields, the tag last."""
     from agb_common.loop_codec import field_types
-    want = {"uint64": "uint64", "uint32": "uint32", "double": "float64", "boolean": "bool"}
+    want = {"uint64": "uint64", "uint32": "uint32", "int32": "int32", "double": "float64", "boolean": "bool",
+            "builtin_interfaces/Time": "builtin_interfaces/msg/Time"}
     got = getattr(msgs, name).get_fields_and_field_types()
     names = list(got)
     assert names[0] == "header" and names[-1] == "tag"
