@@ -76,12 +76,13 @@ def test_separate_processes_equal_in_process_valves_and_miss_no_step(runs, tmp_p
     """Plant, valve node, controller, run-up and recorder each in its own process
     (the console scripts `ros2 run` executes; the plant first, the run-up last,
     any order works), meeting through the handshake: the run finishes on its own, the bag holds
-    every step of every per-step loop topic once (`agb bag info`), and the
-    trajectory equals the in-process-valve run's exactly up to the ramp: the run-up node is
-    not in the plant's lockstep, so its ramp command (sent on the speed sample that ends the
-    dwell) reaches a plant in another process a load-dependent number of steps later than in
-    one process, and J4's PID (statically unstable here) turns that into a different
-    trajectory; before it, same model and same commands give the same numbers."""
+    every step of every per-step loop topic once (`agb bag info`), and the whole
+    trajectory equals the in-process-valve run's exactly, the ramp included: the
+    run-up node is not in the plant's lockstep, but it schedules its ramp when the
+    dwell begins (SpeedCommand.start_time = the dwell's end), so the plant starts the
+    ramp at the same step as in one process however late the command arrives within
+    the dwell (before issue 10's scheduled commands it arrived a load-dependent number
+    of steps late, and J4's statically unstable PID made that a different trajectory)."""
     from agb_tools.bag import bag_info
     from agb_tools.process_runup import expected_steps, missing_steps, run_in_processes
     ns = f"/vproc{os.getpid()}"
@@ -89,20 +90,18 @@ def test_separate_processes_equal_in_process_valves_and_miss_no_step(runs, tmp_p
                       bag=tmp_path / "procs", namespace=ns)
     run = run_in_processes(cfg, order=["plant", "controller", "recorder", "valve", "runup"])
     assert run.ok, {k: v[-2000:] for k, v in run.logs.items()}
+    assert "steps late" not in run.logs.get("plant", ""), run.logs.get("plant", "")[-2000:]
     steps = expected_steps(cfg)
     assert steps == runs["internal"].steps
     assert missing_steps(bag_info(cfg.bag), ns, steps) == []
     a, b = read_bag(cfg.bag), read_bag(runs["internal"].bag)
-    wa = fields(a[f"{ns}/speed"], "omega")["omega"]
     wb = fields(b[f"{NS}/speed"], "omega")["omega"]
     w0 = cfg.start_rpm * np.pi / 30.0
-    ramp = int(np.flatnonzero(wb > w0 * (1 + 1e-9))[0])    # first step of the ramp, one process
-    apart = np.flatnonzero(wa != wb)
-    k0 = int(apart[0]) if apart.size else wa.size
-    assert k0 >= ramp, (k0, ramp)                          # the speeds agree until the ramp command
-    assert ramp > int(cfg.dwell / 2e-4)                    # ... which covers the spin-up and the dwell
+    ramp = int(np.flatnonzero(wb > w0 * (1 + 1e-9))[0])    # first step of the ramp
+    assert ramp > int(cfg.dwell / 2e-4)                    # after the spin-up and the dwell
+    assert wb[-1] == pytest.approx(cfg.end_rpm * np.pi / 30.0)   # ... and the end speed is reached
     for t, names in (("displacement", ("step", "x", "y")), ("speed", ("step", "omega", "angle")),
                      ("valve_command", ("step", "ux", "uy"))):
         fa, fb = fields(a[f"{ns}/{t}"], *names), fields(b[f"{NS}/{t}"], *names)
         for n in names:
-            assert np.array_equal(fa[n][:k0], fb[n][:k0]), (t, n)
+            assert np.array_equal(fa[n], fb[n]), (t, n)    # every step, the ramp and hold included
