@@ -281,3 +281,52 @@ def test_bag_commands(tmp_path, capsys):
     assert main(["bag", "info", str(tmp_path / "nope")]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "not a bag folder" in err
+
+
+OLD_SPEED_COMMAND = """std_msgs/Header header
+float64 omega
+float64 acceleration
+LoopTag tag
+"""
+CMD = "agb_msgs/msg/SpeedCommand"
+
+
+def test_speed_commands_with_and_without_start_time_read_back(tmp_path):
+    """SpeedCommand gained start_time (issue 10): a bag of the new definition reads with
+    the fast codec (start_time included); a bag written before, with its own definition
+    without the field, still reads through that definition (the codec declines it)."""
+    ts = typestore()
+    T, H = ts.types["builtin_interfaces/msg/Time"], ts.types["std_msgs/msg/Header"]
+    w = BagWriter(tmp_path / "new", {"/a/speed_command": CMD})
+    msg = new_message(ts, CMD, header=H(stamp=T(sec=0, nanosec=52_400_000), frame_id=""), omega=1151.9,
+                      acceleration=418.9, start_time=T(sec=1, nanosec=152_400_000))
+    w.write("/a/speed_command", 1, bytes(ts.serialize_cdr(msg, CMD)))
+    w.close()
+    with BagReader(tmp_path / "new") as r:
+        dec = r.raw_decoder("/a/speed_command")
+        assert dec is not None
+        (_, _, raw), = r.messages()
+        assert dec(raw)[:7] == (0, 52_400_000, "", 1151.9, 418.9, 1, 152_400_000)
+        m = r.deserialize(raw, CMD)
+        assert (m.start_time.sec, m.start_time.nanosec) == (1, 152_400_000)
+
+    from rosbags.typesys import Stores, get_types_from_msg, get_typestore
+    old = get_typestore(Stores.ROS2_JAZZY)
+    old.register(get_types_from_msg((typestore().generate_msgdef("agb_msgs/msg/LoopTag", ros_version=2)[0]),
+                                    "agb_msgs/msg/LoopTag"))
+    old.register(get_types_from_msg(OLD_SPEED_COMMAND, CMD))
+    (tmp_path / "old").mkdir()
+    mw = ChunkedMcapWriter(tmp_path / "old" / "old.mcap")
+    sid = mw.add_schema(CMD, "ros2msg", old.generate_msgdef(CMD, ros_version=2)[0].encode())
+    cid = mw.add_channel(sid, "/a/speed_command", "cdr")
+    OT, OH = old.types["builtin_interfaces/msg/Time"], old.types["std_msgs/msg/Header"]
+    om = new_message(old, CMD, header=OH(stamp=OT(sec=0, nanosec=7), frame_id=""), omega=104.7, acceleration=0.0)
+    mw.write(cid, 1, bytes(old.serialize_cdr(om, CMD)))
+    mw.flush()
+    mw.abort()
+    recover(tmp_path / "old")
+    with BagReader(tmp_path / "old") as r:
+        assert r.raw_decoder("/a/speed_command") is None          # not the codec's layout: decoded as defined
+        (_, _, raw), = r.messages()
+        m = r.deserialize(raw, CMD)
+        assert m.omega == 104.7 and not hasattr(m, "start_time")
