@@ -153,7 +153,8 @@ class FELinearPlant:
         self.i_housing = [] if h is None else [h.start, h.start + 1]
         self.i_housing_vel = [] if h is None else [n + h.start, n + h.start + 1]
         self.dt = dt
-        self.u_eff = np.full(4, self.bias)
+        #: effective voltages of the last step [V] (a tuple after ``step4``)
+        self.u_eff: np.ndarray | tuple[float, float, float, float] = np.full(4, self.bias)
         self.omega = 0.0
         self._i, self._w = 0, 0.0                     # speed bracket of self.omega
 
@@ -248,6 +249,15 @@ class FELinearPlant:
         self._set_speed(omega)
         self.u_eff = u_eff
         self.core.step(u_eff, f_disc, self._i, self._w)
+
+    def step4(self, a: float, b: float, c: float, d: float, fx: float, fy: float, omega: float) -> None:
+        """:meth:`step` on floats: effective voltages (a, b, c, d) [V], disc force
+        (fx, fy) [N] (the same result; ``u_eff`` keeps the voltages as a tuple)."""
+        if omega != self.omega:
+            self.omega = omega
+            self._i, self._w = self._bracket(omega)
+        self.u_eff = (a, b, c, d)
+        self.core.step4(a, b, c, d, fx, fy, self._i, self._w)
 
     # -- outputs ---------------------------------------------------------------
     def disc(self) -> np.ndarray:
