@@ -93,3 +93,40 @@ def test_ctrl_c_stops_every_worker_and_leaves_complete_bags(tmp_path, to_group):
     for name in started:
         info = bag_info(bags / name)
         assert info["complete"] and info["lost_samples"] == 0, info["status"]
+
+
+@pytest.mark.parametrize("block", [4096, 7])
+def test_rail_fraction_read_as_columns_equals_message_by_message(tmp_path, monkeypatch, block):
+    """The summary's 'commands on the rail' share: a block of valve commands read as numpy
+    columns (commands/runup.py _command_columns) counts what the per-message decode counts
+    (Python's max(|ux|, |uy|) >= limit, NaN included), whatever the block boundaries."""
+    import math
+
+    from agb_tools.bag import BagWriter, new_message, typestore
+    from agb_tools.commands import runup as R
+    ts = typestore()
+    T, H = ts.types["builtin_interfaces/msg/Time"], ts.types["std_msgs/msg/Header"]
+    cmd = "agb_msgs/msg/ValveCommand"
+    w = BagWriter(tmp_path / "b", {"/agb/valve_command": cmd})
+    values = [(0.0, 0.0), (5.0, 0.0), (0.0, -5.0), (4.999999999, 0.0), (-5.2, 1.0), (math.nan, 5.0),
+              (5.0, math.nan), (math.nan, math.nan), (1.0, 2.0)] * 23
+    for k, (ux, uy) in enumerate(values):
+        h = H(stamp=T(sec=0, nanosec=k * 200_000), frame_id="disc")
+        raw = bytes(ts.serialize_cdr(new_message(ts, cmd, header=h, step=k, ux=ux, uy=uy), cmd))
+        w.write("/agb/valve_command", k * 200_000, raw)
+    w.close()
+    seen = []
+    orig = R._command_columns
+
+    def spy(*a):
+        out = orig(*a)
+        seen.append(out is not None)
+        return out
+    monkeypatch.setattr(R, "_command_columns", spy)
+    columns = R._on_rail_fraction(tmp_path / "b", "/agb", 5.0, block=block)
+    assert seen and all(seen)                                   # the column path was taken
+    monkeypatch.setattr(R, "_command_columns", lambda *a: None)
+    one_by_one = R._on_rail_fraction(tmp_path / "b", "/agb", 5.0, block=block)
+    lim = 5.0 * (1 - 1e-9)
+    expect = sum(max(abs(ux), abs(uy)) >= lim for ux, uy in values) / len(values)
+    assert columns == one_by_one == expect

@@ -389,25 +389,78 @@ def _journal_track(bag, ns: str) -> dict:
     return {"ex": out["ex"], "ey": out["ey"], "contact_force": out["contact_force_peak"], "rpm": rpm}
 
 
-def _on_rail_fraction(bag, ns: str, limit: float) -> float:
+def _on_rail_fraction(bag, ns: str, limit: float, block: int = 4096) -> float:
     """Share of the recorded valve commands with |ux| or |uy| on the controller's
-    output limit (a loop on the rail is not linear), streamed over the bag."""
+    output limit (a loop on the rail is not linear), streamed over the bag in blocks:
+    a block of plain little-endian messages of one size is read as two numpy columns
+    (:func:`_command_columns`), anything else message by message."""
     from agb_tools.bag import BagReader
     n = hit = 0
     topic = f"{ns}/valve_command"
+    lim = limit * (1 - 1e-9)
     with BagReader(bag) as r:
         if topic not in r.topics:
             return 0.0
         fast = r.raw_decoder(topic)            # loop_codec: ~10x cheaper than decoding objects
+        name = r.topics[topic].rsplit("/", 1)[-1]
+
+        def count(raws: list) -> int:
+            cols = _command_columns(raws, fast, name)
+            if cols is not None:
+                import numpy as np
+                ax, ay = np.abs(cols[0]), np.abs(cols[1])
+                return int(np.count_nonzero(np.where(ay > ax, ay, ax) >= lim))   # Python's max(ax, ay)
+            k = 0
+            for raw in raws:
+                if fast is not None and raw[1] == 1:
+                    ux, uy = fast(raw)[4:6]
+                else:
+                    m = r.deserialize(raw, r.topics[topic])
+                    ux, uy = m.ux, m.uy
+                k += max(abs(ux), abs(uy)) >= lim
+            return k
+        raws: list = []
         for _, _, raw in r.messages([topic]):
-            if fast is not None and raw[1] == 1:
-                ux, uy = fast(raw)[4:6]
-            else:
-                m = r.deserialize(raw, r.topics[topic])
-                ux, uy = m.ux, m.uy
-            n += 1
-            hit += max(abs(ux), abs(uy)) >= limit * (1 - 1e-9)
+            raws.append(raw)
+            if len(raws) == block:
+                n, hit, raws = n + len(raws), hit + count(raws), []
+        if raws:
+            n, hit = n + len(raws), hit + count(raws)
     return hit / n if n else 0.0
+
+
+def _command_columns(raws: list, fast, name: str):
+    """(ux, uy) of a block of valve commands as float64 arrays, read at their offsets when
+    every message is plain little-endian CDR of one size (one frame_id); checked against the
+    codec's decode of the block's first and last message; None otherwise."""
+    import re
+    import struct
+
+    import numpy as np
+
+    from agb_common.loop_codec import LAYOUTS, codec
+    if fast is None or not raws or name not in LAYOUTS:
+        return None
+    size, first = len(raws[0]), raws[0]
+    if any(len(x) != size or x[1] != 1 for x in raws):
+        return None
+    fmt, _ = LAYOUTS[name]
+    offsets, pos = [], codec(name).body_offset(first)
+    for cnt, ch in re.findall(r"(\d*)([A-Za-z?])", fmt):             # the body's values, in order
+        one = struct.calcsize("<" + ch)
+        for _ in range(int(cnt or 1)):
+            if ch != "x":
+                offsets.append(pos)
+            pos += one
+    if len(offsets) < 3:
+        return None
+    blob = b"".join(raws)
+    dt = np.dtype({"names": ["ux", "uy"], "formats": ["<f8", "<f8"], "offsets": offsets[1:3], "itemsize": size})
+    rec = np.frombuffer(blob, dtype=dt)
+    for i in (0, len(raws) - 1):                         # the offsets are the codec's
+        if not np.array_equal(fast(raws[i])[4:6], (rec["ux"][i], rec["uy"][i]), equal_nan=True):
+            return None
+    return rec["ux"], rec["uy"]
 
 
 def _namespace(ns: str) -> str:
