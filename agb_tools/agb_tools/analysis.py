@@ -27,6 +27,7 @@ The phase is that of the 1X component relative to the encoder's zero
 """
 from __future__ import annotations
 
+import contextlib
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field
@@ -457,12 +458,13 @@ class _Join:
 def analyze_runup(bag: str | Path, namespace: str | None = None, revs: int = 4, dt: float | None = None,
                   wf_window: float = 0.1, fmax: float = 600.0, axis: str = "x",
                   orbit_rpm=(2000.0, 4000.0, 6000.0, 8000.0, 10000.0), block: int = 4096,
-                  progress=None) -> RunupAnalysis:
+                  progress=None, reader: BagReader | None = None) -> RunupAnalysis:
     """Stream a run-up bag through :class:`RunupAccumulator` (bounded memory,
     see the module doc). ``dt`` [s] defaults to the step period of the
-    displacement header stamps; ``progress(fraction)`` is called per block."""
+    displacement header stamps; ``progress(fraction)`` is called per block.
+    ``reader``: the bag already open (left open), e.g. for another pass over it."""
     bag = Path(bag)
-    with BagReader(bag) as r:
+    with contextlib.nullcontext(reader) if reader is not None else BagReader(bag) as r:
         ns, t_d, t_s = runup_topics(r, namespace)
         total = r.counts[t_d] + r.counts[t_s]
         if not r.counts[t_d] or not r.counts[t_s]:

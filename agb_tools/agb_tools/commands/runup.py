@@ -150,7 +150,10 @@ def _one_mode(job: dict, mode: str) -> dict:
                                 record_health=args.record_health),
                     progress=None if args.quiet or args.json else print_progress)
     # post-run analysis streamed over the bag (bounded memory; `agb analyze --bag` is the same)
-    an = analyze_runup(bag, namespace=ns, wf_window=0.1)
+    from agb_tools.bag import BagReader
+    with BagReader(bag) as reader:           # one opening for the analysis and the rail share
+        an = analyze_runup(bag, namespace=ns, wf_window=0.1, reader=reader)
+        on_rail = _on_rail_fraction(bag, ns, ulim, reader=reader)
     env, sync, wf, summ = an.envelope, an.sync, an.waterfall, an.summary()
     if _WORKER["curves"] is not None:          # --jobs: the parent draws the envelope meanwhile
         _WORKER["curves"].put((mode, {"envelope": env, "sync": sync}))
@@ -162,7 +165,6 @@ def _one_mode(job: dict, mode: str) -> dict:
     share_1x = summ["waterfall_1x_energy_share"]
     i = int(env["peak"].argmax())
     at7k = summ["sync_1x_at_7000rpm_m"]
-    on_rail = _on_rail_fraction(bag, ns, ulim)
     run = {"bag": str(bag), "steps": res.steps, "sim_time_s": res.sim_time,
            "wall_time_s": res.wall_time, "peak_radial_m": float(env["peak"][i]),
            "peak_rpm": float(env["rpm"][i]), "touchdown_samples": res.touchdown_samples,
@@ -389,16 +391,19 @@ def _journal_track(bag, ns: str) -> dict:
     return {"ex": out["ex"], "ey": out["ey"], "contact_force": out["contact_force_peak"], "rpm": rpm}
 
 
-def _on_rail_fraction(bag, ns: str, limit: float, block: int = 4096) -> float:
+def _on_rail_fraction(bag, ns: str, limit: float, block: int = 4096, reader=None) -> float:
     """Share of the recorded valve commands with |ux| or |uy| on the controller's
     output limit (a loop on the rail is not linear), streamed over the bag in blocks:
     a block of plain little-endian messages of one size is read as two numpy columns
-    (:func:`_command_columns`), anything else message by message."""
+    (:func:`_command_columns`), anything else message by message. ``reader``: the bag
+    already open (left open)."""
+    import contextlib
+
     from agb_tools.bag import BagReader
     n = hit = 0
     topic = f"{ns}/valve_command"
     lim = limit * (1 - 1e-9)
-    with BagReader(bag) as r:
+    with contextlib.nullcontext(reader) if reader is not None else BagReader(bag) as r:
         if topic not in r.topics:
             return 0.0
         fast = r.raw_decoder(topic)            # loop_codec: ~10x cheaper than decoding objects
