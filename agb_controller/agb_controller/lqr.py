@@ -23,7 +23,8 @@ Design (once, at the design speed, J4: 8,000 rpm; applied at all speeds):
   where they are). agb reads the weights on states in units of s = 0.1 mm
   (config/controller.yaml explains the choice);
 * observer (eq. 24, predictor form): x̂(k+1) = F x̂ + G u + L (y - C x̂),
-  L by pole placement (``scipy.signal.place_poles`` on (Fᵀ, Cᵀ)) at J4's
+  L by pole placement (``scipy.signal.place_poles`` on (Fᵀ, Cᵀ), method KNV0:
+  ``OBSERVER_METHOD``) at J4's
   z-plane poles [0.304 0.303 0.305 0.306 0.31 0.33 0.34 0.35] raised to
   ``lqr.observer_speed`` (s-plane scaling: z = p**a). agb uses a = 0.3
   (z = 0.70 ... 0.73): with J4's poles as printed (a = 1, ~950 Hz observer
@@ -95,7 +96,8 @@ def _gains_cache_path(arrays) -> object:
     from importlib.metadata import version
 
     from agb_plant_sim.bearing.table import cache_dir
-    h = hashlib.sha256(f"lqr-gains-1|{version('control')}|{version('scipy')}|{np.__version__}".encode())
+    h = hashlib.sha256(f"lqr-gains-2|{OBSERVER_METHOD}|{version('control')}|{version('scipy')}|{np.__version__}"
+                       .encode())
     for a in arrays:
         a = np.ascontiguousarray(a)
         h.update(f"{a.dtype.str}{a.shape}".encode())
@@ -108,9 +110,20 @@ def _gains_cache_path(arrays) -> object:
     return d / f"lqr_gains_{h.hexdigest()[:20]}.npz"
 
 
+#: ``scipy.signal.place_poles`` method of the observer gain. With two outputs the gain
+#: placing the poles is not unique; both methods pick one by an iteration that does not
+#: converge for J4's nearly coincident poles (z = 0.70 ... 0.73). YT's (scipy's default)
+#: pick moved with round-off: the L of the same design differed by 5.8 % between 1 and 2
+#: OpenBLAS threads (up to 29 % with more iterations), and the lqr run-up's peak with it
+#: (3.74 vs 3.88 um). KNV0's pick is the same L to 1e-5 relative after 30, 300 or 3,000
+#: iterations and with either thread count; it places the poles to 3.4e-6 (checked in
+#: design_lqr) against YT's 1e-7.
+OBSERVER_METHOD = "KNV0"
+
+
 def _lqr_and_observer_gains(Fa, Ga, Q, R2, F, C, poles):
     """(Ka, S, E) of ``control.dlqr(Fa, Ga, Q, R2)`` and the observer gain of
-    ``scipy.signal.place_poles(F.T, C.T, poles)``, from a disk cache keyed on the exact
+    ``scipy.signal.place_poles(F.T, C.T, poles, method=OBSERVER_METHOD)``, from a disk cache keyed on the exact
     input bytes: a warm start of the main job imports neither python-control nor
     scipy.signal (about 2 s) and skips both solves; the cached arrays are those the
     solves gave for these inputs, so the design is bit-identical."""
@@ -126,10 +139,10 @@ def _lqr_and_observer_gains(Fa, Ga, Q, R2, F, C, poles):
 
     Ka, S, E = control.dlqr(Fa, Ga, Q, R2)
     with warnings.catch_warnings():
-        # YT's robustness iteration may stop early ("convergence was not reached"):
-        # the poles are still placed; checked by design_lqr
+        # the robustness iteration stops at maxiter ("convergence was not reached"):
+        # the poles are still placed; checked by design_lqr (OBSERVER_METHOD)
         warnings.simplefilter("ignore", UserWarning)
-        L = place_poles(F.T, C.T, poles).gain_matrix.T
+        L = place_poles(F.T, C.T, poles, method=OBSERVER_METHOD).gain_matrix.T
     Ka, S, E, L = (np.asarray(a) for a in (Ka, S, E, L))
     if path is not None:
         import os

@@ -89,6 +89,28 @@ def test_separation_principle_on_the_reduced_model(design):
                   design.observer_speed) < 1e-3
 
 
+def test_observer_gain_does_not_move_with_round_off(design):
+    """With two outputs the observer gain placing the poles is not unique: the one the
+    design picks must not depend on round-off (it did: scipy's YT method gave an L 5.8 %
+    apart for 1 and 2 OpenBLAS threads, and the lqr run-up's peak moved 3.74 -> 3.88 um).
+    F and C perturbed by 1e-13 relative (more than BLAS reorderings do) must give the same
+    L to 1e-4 relative (KNV0 here: 1e-5), with the same poles placed to 1e-3 (design_lqr's
+    check) and the gain's own pole placement error below 1e-5."""
+    from scipy.signal import place_poles
+
+    from agb_controller.lqr import OBSERVER_METHOD
+    dm, poles = design.dm, design.obs_poles
+    L0 = design.L
+    rng = np.random.default_rng(3)
+    for _ in range(3):
+        F = dm.F * (1 + 1e-13 * rng.standard_normal(dm.F.shape))
+        C = dm.Cr * (1 + 1e-13 * rng.standard_normal(dm.Cr.shape))
+        with pytest.warns(UserWarning, match="Convergence"):
+            L = place_poles(F.T, C.T, poles, method=OBSERVER_METHOD).gain_matrix.T
+        assert np.max(np.abs(L - L0)) <= 1e-4 * np.max(np.abs(L0))
+        assert _match(np.linalg.eigvals(dm.F - L @ dm.Cr), poles) < 1e-5
+
+
 @pytest.fixture(scope="module")
 def full_spectra(design):
     """Eigenvalues of the full 144-state closed loop (plant + reduced observer +
