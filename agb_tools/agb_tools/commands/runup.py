@@ -89,8 +89,14 @@ def run(args) -> Result:
     job = {"args": args, "ns": ns, "ulim": ulim, "has_contact": has_contact,
            "clearance": clearance if has_contact else None}
     jobs = _jobs(args.jobs, len(modes))
+
+    def envelope(curves: dict) -> str:
+        return runup_envelope_figure(curves, limit, args.out / "runup_envelope.png",
+                                     f"Run-up {args.start_rpm:.0f}-{args.end_rpm:.0f} rpm at {args.rate:.0f} "
+                                     f"rpm/s (plant model: {plant.str('model')})")
+    fig = None
     if jobs > 1:
-        done = _parallel(job, modes, jobs)
+        done, fig = _parallel(job, modes, jobs, envelope)
     else:
         done = [_one_mode(job, m) for m in modes]
     for mode, one in zip(modes, done):
@@ -99,9 +105,8 @@ def run(args) -> Result:
         lines.extend(one["lines"])
         if has_contact:
             tracks[mode] = one["track"]
-    fig = runup_envelope_figure(curves, limit, args.out / "runup_envelope.png",
-                                f"Run-up {args.start_rpm:.0f}-{args.end_rpm:.0f} rpm at {args.rate:.0f} rpm/s "
-                                f"(plant model: {plant.str('model')})")
+    if fig is None:
+        fig = envelope(curves)
     if has_contact:
         from agb_tools.figures import touchdown_figure
         figs.append(touchdown_figure(tracks, clearance, args.out / "runup_touchdown.png",
@@ -147,6 +152,11 @@ def _one_mode(job: dict, mode: str) -> dict:
     # post-run analysis streamed over the bag (bounded memory; `agb analyze --bag` is the same)
     an = analyze_runup(bag, namespace=ns, wf_window=0.1)
     env, sync, wf, summ = an.envelope, an.sync, an.waterfall, an.summary()
+    if _WORKER["curves"] is not None:          # --jobs: the parent draws the envelope meanwhile
+        _WORKER["curves"].put((mode, {"envelope": env, "sync": sync}))
+        # the parent reads every mode's curves before it lets the workers go; after a Ctrl-C
+        # it may not, and a worker must not wait at its exit for a reader that is gone
+        _WORKER["curves"].cancel_join_thread()
     figure = waterfall_figure(wf, args.out / f"waterfall_{mode}.png",
                               f"Waterfall, vertical disc displacement, controller {mode}")
     share_1x = summ["waterfall_1x_energy_share"]
@@ -198,39 +208,169 @@ def _jobs(arg: str, n_modes: int) -> int:
     return min(n, n_modes)
 
 
+#: relative cost of a mode's run-up (its stepping and start-up, measured on the main job's
+#: profile): --jobs hands the workers the dearest first, so the last one to finish is a short one
+#: (J4's PID runs on the rails with touchdowns: ~1.6x the CPU per step of off / pid_retuned)
+_COST = {"pid": 1.6, "p": 1.6, "lqr_scheduled": 1.3, "lqr": 1.2, "pid_retuned": 1.0, "off": 1.0}
+
+#: a worker's state: the event the parent sets on Ctrl-C (a mode not started yet is not
+#: started); the queue on which it hands the parent each mode's curves as soon as they are
+#: analysed (before its figures)
+_WORKER: dict = {"stop": None, "curves": None}
+
+
+def _worker_init() -> None:
+    """A ``--jobs`` worker between run-ups ignores SIGINT (a run-up catches it while it runs,
+    run_runup's _StopOnSignal, and closes its bag); the parent stops it (module doc of
+    :func:`_parallel`)."""
+    import signal
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
 def _isolated(job: dict, mode: str) -> dict:
     """A worker of ``--jobs``: the run-up's nodes discover nobody outside this process
     (ROS_AUTOMATIC_DISCOVERY_RANGE=OFF; the nodes of one process still meet), so runs of
     the same namespace in parallel processes do not hear each other. An interrupted run
-    (its bag closed by run_runup) comes back as ``{"interrupted": mode}``."""
+    (its bag closed by run_runup) comes back as ``{"interrupted": mode}``, and so does a
+    mode not started before the parent's stop."""
+    import signal
     os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "OFF"
     # no shared-memory transport: nothing to share outside the process, and parallel workers
     # would race for the same Fast DDS port lock (an error line each, then another port)
     os.environ.setdefault("FASTDDS_BUILTIN_TRANSPORTS", "UDPv4")
+    stop = _WORKER["stop"]
+    if stop is not None and stop.is_set():
+        return {"interrupted": mode}
     try:
         return _one_mode(job, mode)
     except KeyboardInterrupt:
         return {"interrupted": mode}
+    finally:
+        signal.signal(signal.SIGINT, signal.SIG_IGN)       # idle again (rclpy may have set its own)
 
 
-def _parallel(job: dict, modes: list[str], jobs: int) -> list[dict]:
-    """The modes' run-ups in ``jobs`` worker processes (forked after the imports, so those
-    are done once), results in the order of ``modes``. Ctrl-C reaches the workers too (one
-    process group): each closes its bag, and the command stops as interrupted."""
-    import multiprocessing as mp
-
-    # what every worker needs, imported before the fork
+def _warm(job: dict, modes: list[str]) -> None:
+    """What every worker would build the same way, built once before the fork (the workers
+    inherit it): the imports, the plant's rig, its discretised operators and compiled kernels
+    (memoised in-process on the parameters' digests, fe_plant.py), the valves' kernel, each
+    mode's controller class, the bag typestore and matplotlib. Nothing of a run is made
+    here: every node is still constructed in its worker, from its own parameters."""
     import agb_tools.analysis
-    import agb_tools.figures
     import agb_tools.runup  # noqa: F401
     from agb_controller import controller_node  # noqa: F401
+    from agb_controller.pid import build_controller
     from agb_plant_sim import plant_node, valve_node  # noqa: F401
+    from agb_plant_sim.plant import PlantSimulation
     from agb_tools import recorder_node, runup_node  # noqa: F401
-    with mp.get_context("fork").Pool(jobs, maxtasksperchild=1) as pool:
-        out = [p.get() for p in [pool.apply_async(_isolated, (job, m)) for m in modes]]
+    from agb_tools.bag import typestore
+    from agb_tools.plotting import pyplot
+    args = job["args"]
+    PlantSimulation(load("agb_plant_sim:plant", args.overrides))
+    ctrl = load("agb_controller:controller", args.controller_overrides)
+    for m in dict.fromkeys(modes):
+        build_controller(m, ctrl)
+    typestore()
+    pyplot()
+    _warm_ros()
+
+
+def _warm_ros() -> None:
+    """The ROS side of :func:`_warm`: every message and service type's C type support (a
+    dlopen per type the first time a node of the process makes a publisher, subscription or
+    service with it), and the caches the rclpy logger's caller lookup fills on its first call
+    (``inspect`` walks every loaded module; each node file's lines are read once). No context
+    is made: nothing of DDS runs before the fork."""
+    import inspect
+    import linecache
+
+    from rclpy.type_support import check_for_type_support
+
+    import agb_msgs.msg
+    import agb_msgs.srv
+    from agb_common import loop_link
+    from agb_common.ros_common import message_type
+    from agb_controller import controller_node
+    from agb_plant_sim import plant_node, valve_node
+    from agb_tools import recorder_node, runup, runup_node
+    types = [message_type(t) for t in runup.RECORDED.values()]
+    types += [getattr(mod, n) for mod in (agb_msgs.msg, agb_msgs.srv) for n in dir(mod) if n[:1].isupper()]
+    from rosgraph_msgs.msg import Clock
+    for cls in [*types, Clock]:
+        try:
+            check_for_type_support(cls)
+        except Exception:        # a warm-up only: the node will say what is wrong
+            pass
+    inspect.getframeinfo(inspect.currentframe())
+    for mod in (plant_node, valve_node, controller_node, recorder_node, runup_node, runup, loop_link):
+        linecache.getlines(mod.__file__)
+
+
+def _parallel(job: dict, modes: list[str], jobs: int, envelope=None) -> tuple[list[dict], str | None]:
+    """The modes' run-ups in ``jobs`` worker processes (forked after :func:`_warm`, so the
+    imports and the plant's model are done once; each worker takes the next mode when it is
+    done with one, the dearest first, :data:`_COST`), results in the order of ``modes``.
+    Each worker hands over a mode's curves as soon as they are analysed: once every mode's
+    are in, ``envelope(curves)`` (curves in the order of ``modes``) draws the envelope figure
+    in this process while the last worker still draws its waterfall; returns (results, what
+    ``envelope`` gave or None).
+
+    Ctrl-C (SIGINT to the process group, or to this process alone): this process sets the
+    stop event (no mode is started after it) and passes SIGINT on to the workers; a run-up
+    that is running stops and closes its bag, one in its analysis finishes it; the workers
+    then leave as after a normal end, and the command stops as interrupted."""
+    import multiprocessing as mp
+    import queue
+    import signal
+
+    _warm(job, modes)
+    order = sorted(range(len(modes)), key=lambda i: -_COST.get(modes[i], 1.0))    # stable: ties keep --modes
+    ctx = mp.get_context("fork")
+    curves_q = ctx.Queue() if envelope is not None else None
+    stop = ctx.Event()
+    _WORKER.update(stop=stop, curves=curves_q)
+    fig, out = None, []
+    pool = ctx.Pool(jobs, initializer=_worker_init)
+    try:
+        pending = {i: pool.apply_async(_isolated, (job, modes[i])) for i in order}
+        try:
+            if curves_q is not None:
+                got: dict = {}
+                while len(got) < len(modes) and not all(r.ready() for r in pending.values()):
+                    try:
+                        mode, c = curves_q.get(timeout=0.05)
+                    except queue.Empty:
+                        continue
+                    got[mode] = c
+                while len(got) < len(modes):                  # all done: what is still queued
+                    try:
+                        mode, c = curves_q.get(timeout=0.2)
+                    except queue.Empty:
+                        break
+                    got[mode] = c
+                if len(got) == len(modes):
+                    fig = envelope({m: got[m] for m in modes})
+            out = [pending[i].get() for i in range(len(modes))]
+        except KeyboardInterrupt:
+            old = signal.signal(signal.SIGINT, signal.SIG_IGN)     # a second Ctrl-C: the same
+            try:
+                stop.set()
+                for w in list(getattr(pool, "_pool", [])):
+                    if w.pid is not None and w.exitcode is None:
+                        os.kill(w.pid, signal.SIGINT)
+                out = [pending[i].get() for i in range(len(modes))]
+            finally:
+                signal.signal(signal.SIGINT, old)
+            out.append({"interrupted": True})
+        pool.close()
+        pool.join()
+    finally:
+        pool.terminate()
+        _WORKER.update(stop=None, curves=None)
+        if curves_q is not None:
+            curves_q.close()
     if any("interrupted" in o for o in out):
         raise KeyboardInterrupt
-    return out
+    return out, fig
 
 
 def _journal_track(bag, ns: str) -> dict:
