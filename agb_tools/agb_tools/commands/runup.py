@@ -255,7 +255,7 @@ def _warm(job: dict, modes: list[str]) -> None:
     """What every worker would build the same way, built once before the fork (the workers
     inherit it): the imports, the plant's rig, its discretised operators and compiled kernels
     (memoised in-process on the parameters' digests, fe_plant.py), the valves' kernel, each
-    mode's controller class, the bag typestore and matplotlib. Nothing of a run is made
+    mode's controller class, the bag typestore and reader and matplotlib. Nothing of a run is made
     here: every node is still constructed in its worker, from its own parameters."""
     import agb_tools.analysis
     import agb_tools.runup  # noqa: F401
@@ -272,6 +272,7 @@ def _warm(job: dict, modes: list[str]) -> None:
     for m in dict.fromkeys(modes):
         build_controller(m, ctrl)
     typestore()
+    import rosbags.highlevel  # noqa: F401 - the bag reader of the analysis (~0.1 s to import)
     pyplot()
     _warm_ros()
 
