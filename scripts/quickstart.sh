@@ -10,6 +10,6 @@ export OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1
 export NUMBA_CACHE_DIR="${NUMBA_CACHE_DIR:-$ROOT/.build/numba}"   # compiled kernels (agb_common/jit.py)
 export HOME="${HOME:-$ROOT/.build}" ROS_LOG_DIR="${ROS_LOG_DIR:-$ROOT/out/ros_logs}"
 cd "$ROOT"
-# --jobs auto: the four run-ups one per core at a time, each in its own process (same bags as
-# one after the other; agb_tools/commands/runup.py)
+# --jobs auto: the four run-ups one per core at a time, in worker processes forked after one
+# warm-up (imports, the plant's model; same bags as one after the other; agb_tools/commands/runup.py)
 exec "$ROOT/.venv/bin/agb" runup --modes off,pid,lqr,pid_retuned --jobs auto --out "${AGB_OUT:-out}" "$@"
