@@ -25,13 +25,15 @@ from agb_tools.bag import BagReader
 HERE = Path(__file__).resolve().parent
 N = 20                     # forgeries of each kind
 
-#: a short PID run-up: about 4.1 s of simulated time (20,500 steps): long enough for the intruder
-#: process to forge, find the services and call them while the plant steps, also with the raw-CDR
-#: loop of issue 10 on a quiet machine (with dwell 0.2 s the run was over before the intruder found
-#: the services). The plant waits up to
+#: a PID run-up of about 11.1 s of simulated time (55,500 steps, ~10 s of wall time here): long
+#: enough for the intruder process to forge, have every forgery acknowledged (its reliable writers
+#: wait for the readers' acknowledgements, which follow Fast DDS's heartbeats), find the services and
+#: call them while the plant steps. With dwell 0.2 s the run was over before the intruder found the
+#: services (issue 10's raw-CDR loop); with 3.0 s (20,500 steps) it was too, once in a fresh clone
+#: on 2026-12-24 ("services not found" after the run). The plant waits up to
 #: 60 s of wall time for each step's input, so a machine stalled by other load cannot put it
 #: into its degraded mode (which would change the trajectory) in one run and not the other.
-PROFILE = dict(mode="pid", start_rpm=1000.0, end_rpm=3000.0, rate_rpm_s=4000.0, dwell=3.0, hold=0.05,
+PROFILE = dict(mode="pid", start_rpm=1000.0, end_rpm=3000.0, rate_rpm_s=4000.0, dwell=10.0, hold=0.05,
                command_timeout=60.0)
 LOOP_TOPICS = ("displacement", "speed", "valve_command", "valve_state", "bearing_state")
 #: fields that count the rejected messages (they must differ by exactly those)
@@ -145,10 +147,14 @@ def test_bag_with_the_intruder_holds_the_same_loop_data_as_without(runs):
     assert steps == list(range(len(steps)))           # every step, none forged in between
     # the plant's periodic statuses (every status_every = 250 steps) agree too, but for the
     # counters of what was refused (it also publishes one on each refused call: extra ones)
+    # (one per step: a refused call's status can fall on a multiple of 250 too: the first is kept)
     def periodic(ns, bag):
-        return [(m.step, m.state, m.missed_inputs, m.stale_inputs, m.rejected_inputs, m.rejected_speed_commands,
-                 m.holding, m.at_bias, m.effective_voltage.tolist())
-                for m in _statuses(bag, ns, "plant_status") if m.step % 250 == 0]
+        out = {}
+        for m in _statuses(bag, ns, "plant_status"):
+            if m.step % 250 == 0 and m.step not in out:
+                out[m.step] = (m.step, m.state, m.missed_inputs, m.stale_inputs, m.rejected_inputs,
+                               m.rejected_speed_commands, m.holding, m.at_bias, m.effective_voltage.tolist())
+        return list(out.values())
     pa, pb = periodic(runs["ns_a"], runs["a"].bag), periodic(runs["ns_b"], runs["b"].bag)
     assert pa == pb and len(pa) >= runs["a"].steps // 250
 
