@@ -113,7 +113,6 @@ class ControllerNode(Node):
         # the loop topics as raw CDR (issue 10), decoded with loop_codec and checked from the bytes
         self.create_subscription(DiscDisplacement, "displacement", self._on_measurement_raw, STREAM_SUB, raw=True)
         self.create_subscription(PlantStatus, "plant_status", self._on_plant_status, STATE_SUB)
-        self._follow_speed()
         self.create_service(SetControllerMode, "set_mode", self._on_set_mode)
         self.link = LoopLink(self, "controller", upstream_role="plant",
                              outputs=[(self.pub_cmd, ("valve", "plant"))])
@@ -150,8 +149,7 @@ class ControllerNode(Node):
             # bumpless switch: start from the last command
             ctrl.bumpless(np.asarray(self.u, float), None if self.e_last is None else np.asarray(self.e_last, float))
         self.ctrl, self.mode = ctrl, mode
-        if hasattr(self, "_accept_speed"):         # (at start-up: once the loop link exists)
-            self._follow_speed()
+        self._follow_speed()
 
     def _follow_speed(self) -> None:
         """Subscribe ``speed`` once the controller in force is scheduled by it."""

@@ -253,9 +253,7 @@ class FELinearPlant:
     def step4(self, a: float, b: float, c: float, d: float, fx: float, fy: float, omega: float) -> None:
         """:meth:`step` on floats: effective voltages (a, b, c, d) [V], disc force
         (fx, fy) [N] (the same result; ``u_eff`` keeps the voltages as a tuple)."""
-        if omega != self.omega:
-            self.omega = omega
-            self._i, self._w = self._bracket(omega)
+        self._set_speed(omega)
         self.u_eff = (a, b, c, d)
         self.core.step4(a, b, c, d, fx, fy, self._i, self._w)
 

@@ -505,29 +505,38 @@ class FourValves(_ValveBank):
         self._kernel = kernel
         #: True when commands run the compiled kernel (numba), False on the numpy path
         self.compiled = kernel is not None
-        self._out, self._sat = np.empty((6, 4)), np.empty(4, dtype=bool)    # step_bytes' buffers
         if kernel is not None:
             h, q = self.stacks.hyst, self.prm
             self._pv = np.array([q.bias, q.u_max, q.kp, q.kd, q.derivative_filter, q.sample_time,
                                  float(q.reference_feedforward), float(q.pd_enabled), self.stacks.sensor_gain,
                                  h.a0, h.c, q.travel, q.gap0])
+            self._out, self._sat = np.empty((6, 4)), np.empty(4, dtype=bool)    # step_bytes' buffers
             # compile (or load from the cache) now, not in the first command of a run: one
             # command on copies of the state (the stacks are left as they are)
             st = self.stacks
             kernel(self._pv, st.hyst.r, st.hyst.w_hat, st.hyst.z.copy(), st.pd.x.copy(), st.extension.copy(),
-                   st.voltage.copy(), 0.0, 0.0, self.steps_per_command, np.empty((6, 4)), np.empty(4, dtype=bool))
+                   st.voltage.copy(), 0.0, 0.0, self.steps_per_command, self._out, self._sat)
+
+    def _compiled_command(self, ux: float, uy: float, out: np.ndarray,
+                          sat: np.ndarray) -> tuple[float, float, bool, ValveStateData | None]:
+        """One command through the compiled kernel into ``out`` (6, 4) and ``sat`` (4,):
+        (ux, uy used, rejected, the state if the kernel had to reset the stacks else None)."""
+        ux_f, uy_f, rejected = self._accept(ux, uy)
+        st, kernel = self.stacks, self._kernel
+        assert kernel is not None                       # step / step_bytes call it compiled only
+        if kernel(self._pv, st.hyst.r, st.hyst.w_hat, st.hyst.z, st.pd.x, st.extension, st.voltage,
+                  ux_f, uy_f, self.steps_per_command, out, sat):
+            return ux_f, uy_f, rejected, None
+        cmd, sat2 = self.commands(ux_f, uy_f)
+        return ux_f, uy_f, rejected, self.state(cmd, sat2, rejected, ux_f, uy_f)      # resets the stacks
 
     def step(self, ux: float, uy: float) -> ValveStateData:
         if self._kernel is None:
             return super().step(ux, uy)
-        ux_f, uy_f, rejected = self._accept(ux, uy)
-        st = self.stacks
-        out = np.empty((6, 4))
-        sat = np.empty(4, dtype=bool)
-        if not self._kernel(self._pv, st.hyst.r, st.hyst.w_hat, st.hyst.z, st.pd.x, st.extension, st.voltage,
-                            ux_f, uy_f, self.steps_per_command, out, sat):
-            cmd, sat = self.commands(ux_f, uy_f)
-            return self.state(cmd, sat, rejected, ux_f, uy_f)      # resets the stacks
+        out, sat = np.empty((6, 4)), np.empty(4, dtype=bool)     # the state keeps them: new ones
+        ux_f, uy_f, rejected, reset = self._compiled_command(ux, uy, out, sat)
+        if reset is not None:
+            return reset
         return ValveStateData(position=out[0], gap=out[1], voltage=out[2], command=out[3], saturated=sat,
                               u_eff=out[4], pd_state=out[5], rejected_commands=self.rejected_commands,
                               rejected=rejected, ux=ux_f, uy=uy_f)
@@ -537,13 +546,10 @@ class FourValves(_ValveBank):
         (no state object per command; the same numbers as :meth:`step`)."""
         if self._kernel is None:
             return super().step_bytes(ux, uy)
-        ux_f, uy_f, rejected = self._accept(ux, uy)
-        st, out, sat = self.stacks, self._out, self._sat
-        if not self._kernel(self._pv, st.hyst.r, st.hyst.w_hat, st.hyst.z, st.pd.x, st.extension, st.voltage,
-                            ux_f, uy_f, self.steps_per_command, out, sat):
-            cmd, sat2 = self.commands(ux_f, uy_f)
-            return state_bytes(self.state(cmd, sat2, rejected, ux_f, uy_f))      # resets the stacks
-        return out.tobytes(), sat.tobytes(), rejected, ux_f, uy_f
+        ux_f, uy_f, rejected, reset = self._compiled_command(ux, uy, self._out, self._sat)
+        if reset is not None:
+            return state_bytes(reset)
+        return self._out.tobytes(), self._sat.tobytes(), rejected, ux_f, uy_f
 
     @classmethod
     def from_params(cls, p: Params, steps_per_command: int | None = None) -> FourValves:

@@ -231,6 +231,8 @@ class PlantSimulation:
         self.max_omega = c.max_omega
         self.max_acc = c.max_acceleration
         self.noise = c.noise_rms
+        #: the model's step on floats (step_effective4), None for a model without one
+        self._step4 = getattr(self.plant, "step4", None)
         self.rng = np.random.default_rng(c.noise_seed)
         self.k = 0
         self.omega = 0.0
@@ -273,8 +275,8 @@ class PlantSimulation:
         :meth:`measure`): the plant node's per-step path. The same operations in the
         same order (bit for bit) where the model steps on floats (``step4``), else
         :meth:`step_effective` itself."""
-        step4 = getattr(self.plant, "step4", None)
-        if step4 is None or self.noise:
+        step4 = self._step4
+        if step4 is None:
             self.step_effective(np.array((a, b, c, d)), np.array((fx, fy)))
             return
         self.u_eff = (a, b, c, d)

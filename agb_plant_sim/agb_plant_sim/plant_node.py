@@ -528,20 +528,16 @@ class PlantNode(Node):
                     self.get_logger().warning(f"loop input lost for {self.input_hold} s of simulated time: "
                                               f"valves at the bias from step {self.sim.k}")
                     self._publish_status()
-            if self.impact is None:
-                f = _NO_FORCE
-            else:
+            fx = fy = 0.0
+            if self.impact is not None:
                 f = self._external_force()
                 if self.impact is not None:
                     self._publish_force(f)
-            if self.valve_source == "node":
-                if f is _NO_FORCE:          # the per-step path on floats (PlantSimulation.step_effective4)
-                    self.sim.step_effective4(*(self._at_bias_u if self.at_bias else self.u_eff))
-                else:
-                    self.sim.step_effective4(*(self._at_bias_u if self.at_bias else self.u_eff),
-                                             float(f[0]), float(f[1]))
+                fx, fy = float(f[0]), float(f[1])
+            if self.valve_source == "node":          # the per-step path on floats
+                self.sim.step_effective4(*(self._at_bias_u if self.at_bias else self.u_eff), fx, fy)
             else:
-                self.sim.step((0.0, 0.0) if self.at_bias else self.u, f)
+                self.sim.step((0.0, 0.0) if self.at_bias else self.u, (fx, fy))
             if self.duration and self.sim.k * self.dt >= self.duration - 1e-12:
                 # the run ends with the answers to the measurement of step k - 1: nothing is left
                 # unanswered, so every run of the same profile records the same messages

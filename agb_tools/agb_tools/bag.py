@@ -451,7 +451,6 @@ class _McapIndex:
     and the caller reads with rosbags."""
 
     _CHUNK_INDEX = struct.Struct("<QQQQ")
-    _REC = struct.Struct("<BQ")             # opcode, record length
     _MSG = struct.Struct("<HIQ")            # a message's channel, sequence, log time
 
     def __init__(self, path: Path, channels: dict[int, str], chunks: list[tuple[int, int, int, int]]):
@@ -459,7 +458,7 @@ class _McapIndex:
 
     @classmethod
     def open(cls, path: Path) -> _McapIndex | None:
-        from agb_tools.mcap_file import MAGIC, OP_CHANNEL, OP_CHUNK_INDEX, OP_FOOTER
+        from agb_tools.mcap_file import OP_CHANNEL, OP_CHUNK_INDEX, _definition, _State, _valid_footer
         u32, u64 = struct.Struct("<I"), struct.Struct("<Q")
         try:
             with open(path, "rb") as f:
@@ -468,7 +467,7 @@ class _McapIndex:
                     return None
                 f.seek(size - 37)
                 tail = f.read(37)
-                if tail[-8:] != MAGIC or tail[0] != OP_FOOTER:
+                if not _valid_footer(tail):
                     return None
                 summary_start, offsets_start = struct.unpack_from("<QQ", tail, 9)
                 if not 8 <= summary_start <= size - 37:
@@ -478,7 +477,7 @@ class _McapIndex:
                 summary = f.read(end - summary_start)
         except OSError:
             return None
-        channels: dict[int, str] = {}
+        defs = _State()                    # the channel records, read as mcap_file's scan reads them
         chunks = []
         pos, n = 0, len(summary)
         try:
@@ -486,9 +485,7 @@ class _McapIndex:
                 op, length = summary[pos], u64.unpack_from(summary, pos + 1)[0]
                 body = pos + 9
                 if op == OP_CHANNEL:
-                    cid = struct.unpack_from("<H", summary, body)[0]
-                    k = u32.unpack_from(summary, body + 4)[0]
-                    channels[cid] = summary[body + 8:body + 8 + k].decode()
+                    _definition(op, summary[body:body + length], defs)
                 elif op == OP_CHUNK_INDEX:
                     t0, t1, start, clen = cls._CHUNK_INDEX.unpack_from(summary, body)
                     p = body + 32
@@ -500,6 +497,7 @@ class _McapIndex:
                 pos = body + length
         except (struct.error, UnicodeDecodeError):
             return None
+        channels = {cid: ch[1] for cid, ch in defs.channels.items()}     # channel id -> topic
         if not channels:
             return None
         chunks.sort(key=lambda c: c[2])
@@ -511,9 +509,11 @@ class _McapIndex:
     def _chunk(self, f, start: int, length: int, want: dict[int, str]) -> list[tuple[int, str, bytes]]:
         """(log time, topic, data) of the wanted channels in one chunk, stably sorted by log time."""
         import zlib
+
+        from agb_tools.mcap_file import _REC, OP_CHUNK, OP_MESSAGE
         f.seek(start)
         rec = f.read(length)
-        if len(rec) != length or rec[0] != 0x06:
+        if len(rec) != length or rec[0] != OP_CHUNK:
             raise BagError(f"{self.path}: chunk at {start} cut or not a chunk record")
         crc = struct.unpack_from("<I", rec, 9 + 24)[0]
         k = struct.unpack_from("<I", rec, 9 + 28)[0]
@@ -522,11 +522,11 @@ class _McapIndex:
         records = rec[p + 8:p + 8 + rlen]
         if len(records) != rlen or (crc and zlib.crc32(records) != crc):
             raise BagError(f"{self.path}: chunk at {start}: checksum mismatch or cut")
-        out, rec_head, msg_head = [], self._REC.unpack_from, self._MSG.unpack_from
+        out, rec_head, msg_head = [], _REC.unpack_from, self._MSG.unpack_from
         pos, ordered, last = 0, True, -1
         while pos + 9 <= rlen:
             op, ln = rec_head(records, pos)
-            if op == 0x05:                                 # message: channel, sequence, log time, ...
+            if op == OP_MESSAGE:                           # message: channel, sequence, log time, ...
                 cid, _, t = msg_head(records, pos + 9)
                 topic = want.get(cid)
                 if topic is not None:

@@ -127,7 +127,6 @@ class RunupNode(Node):
         self._t_ns = 0                      # simulated time of the last speed sample [ns]
         self.phase = "spinup"
         self._rpm = 0.0
-        self.t_phase = 0.0                  # [s] start of the current phase (self._phase_ns)
         self._phase_ns = 0                  # [ns] start of the current phase, as the samples' stamps
         self.done = False
         self.touchdowns = 0
@@ -136,6 +135,11 @@ class RunupNode(Node):
         self.contact_peak = 0.0             # [N] largest normal contact force seen
         self.contact_samples = 0            # bearing_state messages in contact
         self.aborted = None                 # (t [s], rpm) of the abort on contact
+
+    @property
+    def t_phase(self) -> float:
+        """[s] simulated time the current phase began."""
+        return self._phase_ns * 1e-9
 
     def _on_session(self, old: int, new: int) -> None:
         if old:
@@ -222,14 +226,14 @@ class RunupNode(Node):
         t = sec + 1e-9 * ns
         rpm = self._rpm = omega / RPM
         if self.phase == "spinup" and rpm >= self.start_rpm - 1e-6:
-            self.phase, self.t_phase, self._phase_ns = "dwell", t, t_ns
+            self.phase, self._phase_ns = "dwell", t_ns
             # the ramp, scheduled now for the end of the dwell: the plant starts it at that
             # step however late this node runs (as long as the command arrives within the dwell)
             self._command(self.end_rpm, self.rate, t_ns + self._dwell_ns)
         elif self.phase == "dwell" and t_ns - self._phase_ns >= self._dwell_ns:
-            self.phase, self.t_phase, self._phase_ns = "ramp", t, t_ns
+            self.phase, self._phase_ns = "ramp", t_ns
         elif self.phase == "ramp" and rpm >= self.end_rpm - 1e-6:
-            self.phase, self.t_phase, self._phase_ns = "hold", t, t_ns
+            self.phase, self._phase_ns = "hold", t_ns
         elif self.phase == "hold" and t_ns - self._phase_ns >= self._hold_ns and not self.done:
             self.done = True
             self.link.announce("done")
